@@ -1,0 +1,1 @@
+"""RLSFI beamformer design for head-mounted microphone arrays."""

@@ -1,0 +1,85 @@
+"""The interface every head model implements, and the checks they share.
+
+A head model maps (frequency, direction of arrival) to the complex transfer functions
+of its N microphones:
+
+``transfer(freqs_hz, directions, distance=None) -> ndarray, complex, shape (F, M, N)``
+
+* normalised to the free-field pressure that the same source would produce at the
+  head centre with the head absent, so ``transfer -> 1`` as ``f -> 0`` for a head
+  that is acoustically small at low frequencies;
+* DTFT sign convention of the study: a delay ``tau`` multiplies by
+  ``exp(-1j * 2 * pi * f * tau)``; a microphone nearer the source than the head centre
+  therefore has a phase *lead*;
+* ``distance`` (metres, scalar or shape (M,)) is the source distance from the head
+  centre; ``None`` means the model's own default (plane wave, or the distance at which
+  a measured head was measured). Models that cannot vary the distance document what
+  they do with it.
+
+Attributes every model has: ``mic_positions`` (N, 3) in metres in the head frame and
+``n_mics``.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from sim.geometry import Directions
+
+__all__ = ["HeadModel", "check_freqs", "check_distance"]
+
+
+@runtime_checkable
+class HeadModel(Protocol):
+    """Structural type of a head model (see the module docstring for the contract)."""
+
+    mic_positions: np.ndarray
+
+    @property
+    def n_mics(self) -> int: ...
+
+    def transfer(self, freqs_hz, directions: Directions, distance=None) -> np.ndarray: ...
+
+
+def check_freqs(freqs_hz, *, allow_zero: bool = True) -> np.ndarray:
+    """Validate frequencies in Hz and return them as a 1-D float array.
+
+    Raises
+    ------
+    ValueError
+        If any frequency is negative, non-finite, or zero where ``allow_zero`` is False.
+    """
+    f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
+    if f.ndim != 1:
+        raise ValueError(f"freqs_hz must be a scalar or 1-D array, got shape {f.shape}")
+    if not np.all(np.isfinite(f)):
+        raise ValueError("freqs_hz must be finite")
+    if np.any(f < 0) or (not allow_zero and np.any(f == 0)):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"freqs_hz must be {bound} Hz; got minimum {f.min():g} Hz")
+    return f
+
+
+def check_distance(distance, n_directions: int, *, minimum: float = 0.0) -> np.ndarray | None:
+    """Validate a source distance (scalar or one per direction) in metres.
+
+    Returns ``None`` for ``None``, else an array of shape (n_directions,).
+    """
+    if distance is None:
+        return None
+    r = np.asarray(distance, dtype=float)
+    if r.ndim == 0:
+        r = np.full(n_directions, float(r))
+    if r.shape != (n_directions,):
+        raise ValueError(
+            f"distance must be a scalar or have one entry per direction ({n_directions}), "
+            f"got shape {r.shape}"
+        )
+    if not np.all(np.isfinite(r)) or np.any(r <= minimum):
+        raise ValueError(
+            f"source distance must be finite and greater than {minimum:g} m "
+            f"(got minimum {np.min(r):g} m)"
+        )
+    return r
