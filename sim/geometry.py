@@ -288,8 +288,11 @@ def fibonacci_grid(n: int) -> Directions:
 
 def great_circle_angle(a: Directions, b: Directions) -> np.ndarray:
     """Great-circle angles in radians between every pair, shape (a.n, b.n)."""
-    cosang = np.clip(a.vectors @ b.vectors.T, -1.0, 1.0)
-    return np.arccos(cosang)
+    va, vb = a.vectors, b.vectors
+    # atan2(|a x b|, a.b) keeps full precision for tiny and near-antipodal angles,
+    # where arccos of the dot product does not.
+    sin = np.linalg.norm(np.cross(va[:, None, :], vb[None, :, :]), axis=-1)
+    return np.arctan2(sin, va @ vb.T)
 
 
 def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> np.ndarray:

@@ -1,6 +1,22 @@
-"""Head models: the transfer functions from any direction to the microphones."""
+"""Head models: the transfer functions from any direction to the microphones.
+
+All models follow the :class:`~sim.head.base.HeadModel` protocol:
+``transfer(freqs_hz, directions, distance=None) -> complex (F, M, N)``.
+"""
 
 from sim.head.base import HeadModel, check_distance, check_freqs
 from sim.head.freefield import FreeFieldArray, free_field_transfer
+from sim.head.sofa import SofaHead, write_sofa
+from sim.head.sphere import RigidSphereHead, default_head
 
-__all__ = ["HeadModel", "check_distance", "check_freqs", "FreeFieldArray", "free_field_transfer"]
+__all__ = [
+    "HeadModel",
+    "check_distance",
+    "check_freqs",
+    "FreeFieldArray",
+    "free_field_transfer",
+    "RigidSphereHead",
+    "default_head",
+    "SofaHead",
+    "write_sofa",
+]

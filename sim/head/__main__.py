@@ -1,0 +1,43 @@
+"""``python -m sim.head --out reports/head``: the default head's layout and figures."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sim.head.figures import frontmost_mic, leftmost_mic, plot_head_layout, plot_transfer_magnitude
+from sim.head.sphere import default_head
+
+
+def layout_table(head) -> str:
+    """The microphone layout as a text table (index, azimuth, theta, x, y, z)."""
+    d = head.mic_directions
+    rows = [f"{'mic':>3}  {'phi_deg':>7}  {'theta_deg':>9}  {'x_m':>8}  {'y_m':>8}  {'z_m':>8}"]
+    for i, (p, t, (x, y, z)) in enumerate(zip(d.azimuth_deg, d.theta_deg, head.mic_positions)):
+        rows.append(f"{i:>3}  {p:7.1f}  {t:9.1f}  {x:8.4f}  {y:8.4f}  {z:8.4f}")
+    return "\n".join(rows)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m sim.head", description=__doc__)
+    ap.add_argument("--out", type=Path, default=Path("reports/head"),
+                    help="output folder for the PNGs (default: reports/head)")
+    args = ap.parse_args(argv)
+    head = default_head()
+    front, left = frontmost_mic(head), leftmost_mic(head)
+    print(f"default head: rigid sphere, radius {head.radius} m, {head.n_mics} microphones, "
+          f"source distance {head.source_distance} m")
+    print(layout_table(head))
+    print(f"frontmost microphone: {front}; leftmost microphone: {left}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    p1 = plot_head_layout(head, args.out / "head_layout.png")
+    p2 = plot_transfer_magnitude(head, args.out / "transfer_magnitude.png", mics=(front, left))
+    print(f"wrote {p1}\nwrote {p2}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,683 @@
+"""Measured (or exported) heads stored as SOFA (AES69) files.
+
+:class:`SofaHead` reads a SOFA file and follows the :class:`~sim.head.base.HeadModel`
+protocol; :func:`write_sofa` exports any head model as a SimpleFreeFieldHRIR file.
+
+Frames
+------
+SOFA's listener faces +x with the left ear at +y; headroom's head faces +y with the
+left ear at -x. Both source directions and receiver positions are brought into our
+frame by the same rotation by +90 deg about z, ``(x, y, z)_ours = (-y, x, z)_sofa``,
+which is ``phi = azimuth_sofa + 90 deg``, ``theta = 90 deg - elevation_sofa``
+(:meth:`sim.geometry.Directions.from_sofa`). Source positions are taken relative to
+``ListenerPosition`` and expressed in the listener frame given by ``ListenerView`` /
+``ListenerUp`` (both default to the SOFA defaults when absent). ``EmitterPosition``
+offsets are ignored (one emitter at the source position is assumed).
+
+Normalisation (what :meth:`SofaHead.transfer` returns)
+------------------------------------------------------
+headroom's transfer functions are relative to the free-field pressure at the head
+centre (head absent) with the propagation delay of the source distance removed. A
+measured file does not contain that reference, so the reader does this:
+
+* **Files written by headroom** (:func:`write_sofa`, recognised by the global attribute
+  ``HeadroomDelaySamples``) are already normalised; the documented modelling delay is
+  removed exactly and no gain is applied. Reading such a file back at the rate it was
+  written reproduces the exported transfer functions exactly at the rfft bins.
+* **Other files**: ``Data.Delay`` is applied first. Then one *common* delay
+  ``tau0`` (the same for every direction and receiver, so interaural and
+  inter-microphone delays are untouched) is estimated and removed: ``tau0`` is the mean
+  over all impulse responses of the low-frequency group delay (phase slope between
+  300 and 1500 Hz) plus the free-field lead ``u . r_n / c`` of the receiver. On a grid
+  symmetric about the receivers this is the arrival time at the (absent) head centre,
+  so the transfer has roughly the phase of the free field relative to the centre
+  (near zero at low frequencies, the interaural delays of the head at all frequencies).
+  Whether the file's impulse responses contain the propagation delay of the
+  measurement distance (distance / c) or were truncated (as the MIT KEMAR data: onsets
+  around 1 ms instead of 4.1 ms for 1.4 m) does not matter for this estimate.
+  The gain is normalised by one common factor so that the RMS magnitude over all
+  directions and receivers between 300 and 1000 Hz is 1 (the head's diffuse-field
+  average is close to 0 dB there), since measured files carry an arbitrary level.
+* **What cannot be known**: the responses of the measurement loudspeaker, amplifier and
+  microphones are *not* removed unless the file itself says it was equalised; they
+  stay in the data (e.g. the MIT KEMAR loudspeaker's low-frequency roll-off, so
+  ``transfer -> 1`` as ``f -> 0`` does not hold for it below about 200 Hz). The
+  system latency is indistinguishable from propagation delay and is removed with it.
+
+Distance
+--------
+A measured head exists at its measurement distance only. The ``distance`` argument
+of :meth:`SofaHead.transfer` is validated and otherwise **ignored**: the transfer at
+the measurement distance is returned. Since the transfer is relative to the free
+field at the head centre, the source distance's 1/r spreading and delay belong to
+the reference (the room model applies them); only the near-field change of the
+head's own scattering (small beyond about 1 m) is not modelled.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import os
+import tempfile
+import warnings
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import resample_poly
+from scipy.spatial import cKDTree
+
+from sim.geometry import SPEED_OF_SOUND, Directions
+from sim.head.base import check_distance, check_freqs
+
+__all__ = ["SofaHead", "write_sofa", "SUPPORTED_CONVENTIONS"]
+
+#: SOFA conventions :class:`SofaHead` reads (FIR and TF data, any number of receivers).
+SUPPORTED_CONVENTIONS = ("SimpleFreeFieldHRIR", "GeneralFIR",
+                         "SimpleFreeFieldHRTF", "GeneralTF", "SimpleFreeFieldTF")
+_TF_CONVENTIONS = ("SimpleFreeFieldHRTF", "GeneralTF", "SimpleFreeFieldTF")
+
+#: Global attribute (custom) in which :func:`write_sofa` stores the modelling delay.
+DELAY_ATTRIBUTE = "GLOBAL_HeadroomDelaySamples"
+SOURCE_MODEL_ATTRIBUTE = "GLOBAL_HeadroomSourceModel"
+
+_GD_BAND_HZ = (300.0, 1500.0)     # band of the low-frequency group delay estimate
+_GAIN_BAND_HZ = (300.0, 1000.0)   # band of the level normalisation
+_COVERAGE_FACTOR = 1.5            # coverage radius in units of the grid spacing
+_MAX_DEFAULT_SH_ORDER = 15
+
+
+# ----------------------------------------------------------------------------- helpers
+def _sofa_to_ours(v: np.ndarray) -> np.ndarray:
+    """SOFA listener frame (front +x, left +y) -> ours (front +y, left -x)."""
+    v = np.asarray(v, dtype=float)
+    return np.stack([-v[..., 1], v[..., 0], v[..., 2]], axis=-1)
+
+
+def _ours_to_sofa(v: np.ndarray) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    return np.stack([v[..., 1], -v[..., 0], v[..., 2]], axis=-1)
+
+
+def _array(sofa, name: str, path) -> np.ndarray:
+    value = getattr(sofa, name, None)
+    if value is None:
+        raise ValueError(f"{path}: the SOFA file has no {name.replace('Data_', 'Data.')} "
+                         "(required)")
+    if np.ma.isMaskedArray(value):
+        if np.ma.count_masked(value):
+            raise ValueError(f"{path}: {name} has missing (masked) values")
+        value = np.ma.getdata(value)
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{path}: {name} is not numeric") from None
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{path}: {name} contains non-finite values")
+    return a
+
+
+def _positions(sofa, name: str, path, default=None) -> np.ndarray:
+    """A position variable as cartesian (K, 3) (K = 1 or M), from its Type and Units."""
+    if getattr(sofa, name, None) is None:
+        if default is None:
+            raise ValueError(f"{path}: the SOFA file has no {name} (required)")
+        return np.atleast_2d(np.asarray(default, dtype=float))
+    a = _array(sofa, name, path)
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"{path}: {name} must have shape (M, 3) or (1, 3), got {a.shape}")
+    kind = str(getattr(sofa, f"{name}_Type", "cartesian")).strip().lower()
+    units = str(getattr(sofa, f"{name}_Units", "")).lower()
+    if kind == "cartesian":
+        return a
+    if kind == "spherical":
+        first = units.split(",")[0] if units else "degree"
+        if "rad" in first:
+            az, el = a[:, 0], a[:, 1]
+        else:
+            az, el = np.deg2rad(a[:, 0]), np.deg2rad(a[:, 1])
+        r = a[:, 2]
+        return np.stack([r * np.cos(el) * np.cos(az), r * np.cos(el) * np.sin(az),
+                         r * np.sin(el)], axis=1)
+    raise ValueError(f"{path}: {name}_Type '{kind}' is not supported "
+                     "(expected 'cartesian' or 'spherical')")
+
+
+def _read_sofar(path: Path):
+    """sofar.read_sofa with every failure turned into a clear ValueError."""
+    import sofar
+
+    # sofar replaces any suffix by '.sofa'; read other names through a symlink.
+    with tempfile.TemporaryDirectory() as tmp:
+        target = path
+        if path.suffix != ".sofa":
+            target = Path(tmp) / "file.sofa"
+            try:
+                os.symlink(path.resolve(), target)
+            except OSError:
+                import shutil
+                shutil.copyfile(path, target)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return sofar.read_sofa(str(target), verify=False, verbose=False)
+        except Exception as exc:  # netCDF4/sofar raise OSError, AttributeError, KeyError...
+            raise ValueError(f"{path} is not a readable SOFA file "
+                             f"({type(exc).__name__}: {exc})") from None
+
+
+def _sh_basis(order: int, directions: Directions) -> np.ndarray:
+    """Complex spherical harmonics up to ``order``, shape (M, (order + 1)**2)."""
+    from scipy import special
+
+    n_list, m_list = [], []
+    for n in range(order + 1):
+        for m in range(-n, n + 1):
+            n_list.append(n)
+            m_list.append(m)
+    n_arr = np.array(n_list)[None, :]
+    m_arr = np.array(m_list)[None, :]
+    th = directions.theta[:, None]
+    ph = directions.phi[:, None]
+    if hasattr(special, "sph_harm_y"):
+        return special.sph_harm_y(n_arr, m_arr, th, ph)
+    return special.sph_harm(m_arr, n_arr, ph, th)  # scipy < 1.15 argument order
+
+
+def _group_delay_and_level(ir: np.ndarray, fs: float):
+    """Per-IR low-frequency group delay (samples) and band RMS magnitude of all IRs."""
+    L = ir.shape[-1]
+    nfft = max(4096, 1 << int(math.ceil(math.log2(4 * L))))
+    spec = np.fft.rfft(ir, nfft, axis=-1)
+    f = np.fft.rfftfreq(nfft, 1.0 / fs)
+    lo, hi = min(_GD_BAND_HZ[0], 0.05 * fs), min(_GD_BAND_HZ[1], 0.25 * fs)
+    band = (f >= lo) & (f <= hi)
+    # Unwrap from DC upwards so that the band's phase is continuous.
+    upto = np.nonzero(band)[0][-1] + 1
+    phase = np.unwrap(np.angle(spec[..., :upto]), axis=-1)[..., band[:upto]]
+    fb = f[band]
+    fc = fb - fb.mean()
+    slope = (phase - phase.mean(axis=-1, keepdims=True)) @ fc / np.sum(fc ** 2)
+    gd = -slope / (2 * np.pi) * fs
+    glo, ghi = min(_GAIN_BAND_HZ[0], 0.05 * fs), min(_GAIN_BAND_HZ[1], 0.2 * fs)
+    gband = (f >= glo) & (f <= ghi)
+    level = float(np.sqrt(np.mean(np.abs(spec[..., gband]) ** 2)))
+    return gd, level
+
+
+# ---------------------------------------------------------------------------- SofaHead
+class SofaHead:
+    """A head model read from a SOFA file (measured HRTFs or any exported model).
+
+    Parameters
+    ----------
+    path : str or Path
+        The SOFA file. Conventions read: SimpleFreeFieldHRIR, GeneralFIR and the TF
+        conventions SimpleFreeFieldHRTF, GeneralTF, SimpleFreeFieldTF (TF data must lie
+        on a uniform grid starting at 0 Hz, i.e. an rfft grid), any number of receivers.
+    fs : float
+        Sampling rate in Hz of :attr:`hrirs` and the upper limit (fs / 2) of the
+        frequencies :meth:`transfer` accepts. The data are resampled with
+        :func:`scipy.signal.resample_poly`; above the file's Nyquist frequency the
+        transfer is zero.
+    interpolation : {"nearest", "spherical_harmonics"}
+        ``"nearest"``: the measured direction nearest by great-circle angle (exact at
+        measured directions). ``"spherical_harmonics"``: a Tikhonov-regularised
+        least-squares fit of complex spherical harmonics of order ``sh_order`` per
+        frequency, made after removing each impulse response's own arrival time (its
+        low-frequency group delay); the arrival times are fitted with the same
+        spherical-harmonic operator and re-applied at the requested directions. This
+        separation lowers the order the data need (and absorbs measurement timing
+        inconsistencies such as the MIT KEMAR set's ring-to-ring offsets of a few
+        samples).
+    sh_order : int, optional
+        Default: ``floor(sqrt(M)) - 1`` capped at 15, M the number of measured
+        directions.
+    coverage : {"warn", "error"}
+        What :meth:`transfer` does for directions farther than :attr:`coverage_limit`
+        from every measured direction (e.g. below -40 deg elevation for MIT KEMAR):
+        one ``UserWarning`` naming how many directions and the measured coverage, or a
+        ``ValueError``. Use :meth:`covered` to restrict a grid beforehand.
+    sh_regularization : float
+        Tikhonov parameter relative to the largest eigenvalue of the normal matrix,
+        weighted by ``1 + n (n + 1)`` for degree n.
+    c : float
+        Speed of sound (m/s) used for the free-field phase in the delay estimate and
+        the spherical-harmonic alignment.
+
+    Attributes
+    ----------
+    directions : Directions
+        The M measured directions in headroom's convention.
+    mic_positions : ndarray (N, 3)
+        Receiver positions in metres in headroom's head frame (KEMAR: ears at about
+        x = -0.09 m (left) and +0.09 m (right)).
+    measurement_distance : float
+        Median source distance of the measurement in metres (``inf`` for a plane-wave
+        model exported by :func:`write_sofa`).
+    fs : float
+    hrirs : ndarray (M, N, L)
+        Impulse responses at ``fs`` after delay application, level normalisation and
+        resampling; the head-centre reference arrival is at :attr:`delay` seconds, so
+        ``transfer(f) = DTFT(hrirs)(f) * exp(+2j pi f delay)``.
+    delay : float
+        Seconds from sample 0 of :attr:`hrirs` to the head-centre reference time.
+    removed_delay : float
+        The common delay removed from the file's data (seconds after the start of the
+        file's impulse responses, Data.Delay included).
+    gain : float
+        The common factor the file's data were multiplied by (1 for headroom files).
+    convention : str
+    coverage_limit : float
+        Radius in radians around the measured directions regarded as covered:
+        1.5 times the grid spacing (95th percentile of nearest-neighbour angles).
+    """
+
+    def __init__(self, path, fs: float = 16000, interpolation: str = "nearest",
+                 sh_order: int | None = None, coverage: str = "warn",
+                 sh_regularization: float = 1e-6, c: float = SPEED_OF_SOUND):
+        try:
+            fs = float(fs)
+        except (TypeError, ValueError):
+            raise ValueError(f"fs must be a positive number in Hz, got {fs!r}") from None
+        if not np.isfinite(fs) or fs <= 0:
+            raise ValueError(f"fs must be a positive number in Hz, got {fs}")
+        if interpolation not in ("nearest", "spherical_harmonics"):
+            raise ValueError(f"unknown interpolation {interpolation!r}; "
+                             "use 'nearest' or 'spherical_harmonics'")
+        if coverage not in ("warn", "error"):
+            raise ValueError(f"coverage must be 'warn' or 'error', got {coverage!r}")
+        if sh_order is not None and (int(sh_order) != sh_order or sh_order < 0):
+            raise ValueError(f"sh_order must be a non-negative integer, got {sh_order}")
+        if not sh_regularization >= 0:
+            raise ValueError("sh_regularization must be >= 0")
+        self.path = Path(path)
+        self.fs = fs
+        self.interpolation = interpolation
+        self.coverage = coverage
+        self.c = float(c)
+        self._sh_reg = float(sh_regularization)
+        self._load()
+        m = self.directions.n
+        if sh_order is None:
+            sh_order = max(0, min(_MAX_DEFAULT_SH_ORDER, int(math.isqrt(m)) - 1))
+        self.sh_order = int(sh_order)
+        self._sh_matrix = None
+        self._tau = None
+
+    # -- reading ---------------------------------------------------------------------
+    def _load(self):
+        path = self.path
+        if not path.exists():
+            raise ValueError(f"SOFA file not found: {path}")
+        if not path.is_file():
+            raise ValueError(f"not a file: {path}")
+        s = _read_sofar(path)
+        conv = str(getattr(s, "GLOBAL_SOFAConventions", "")).strip()
+        if conv not in SUPPORTED_CONVENTIONS:
+            raise ValueError(f"{path}: SOFA convention {conv!r} is not supported; "
+                             f"SofaHead reads {', '.join(SUPPORTED_CONVENTIONS)}")
+        self.convention = conv
+
+        if conv in _TF_CONVENTIONS:
+            re = _array(s, "Data_Real", path)
+            im = _array(s, "Data_Imag", path)
+            freqs = _array(s, "N", path).ravel()
+            if re.shape != im.shape:
+                raise ValueError(f"{path}: Data.Real and Data.Imag differ in shape")
+            re, im = self._mrn(re, path, "Data.Real"), self._mrn(im, path, "Data.Imag")
+            if re.shape[-1] != freqs.size or freqs.size < 2:
+                raise ValueError(f"{path}: N (frequencies) must have one value per bin")
+            df = freqs[1] - freqs[0]
+            if (abs(freqs[0]) > 1e-6 * df or df <= 0
+                    or not np.allclose(np.diff(freqs), df, rtol=1e-6, atol=1e-9 * df)):
+                raise ValueError(f"{path}: TF data must lie on a uniform frequency grid "
+                                 "from 0 Hz (an rfft grid); other grids are not supported")
+            n_time = 2 * (freqs.size - 1)
+            fs_file = n_time * df
+            ir = np.fft.irfft(re + 1j * im, n=n_time, axis=-1)
+            # Time origin moved to n_time // 4 so that acausal parts do not wrap.
+            shift = n_time // 4
+            ir = np.roll(ir, shift, axis=-1)
+            ir_delay = np.full(ir.shape[:2], float(shift))
+        else:
+            ir = self._mrn(_array(s, "Data_IR", path), path, "Data.IR")
+            fs_file = float(np.ravel(_array(s, "Data_SamplingRate", path))[0])
+            units = str(getattr(s, "Data_SamplingRate_Units", "hertz")).lower()
+            if units not in ("hertz", "hz"):
+                raise ValueError(f"{path}: Data.SamplingRate_Units {units!r} not supported")
+            if getattr(s, "Data_Delay", None) is None:
+                ir_delay = np.zeros(ir.shape[:2])
+            else:
+                d = np.atleast_2d(_array(s, "Data_Delay", path))
+                if d.ndim > 2:
+                    d = d.reshape(d.shape[0], -1)
+                try:
+                    ir_delay = np.broadcast_to(d, ir.shape[:2]).astype(float)
+                except ValueError:
+                    raise ValueError(f"{path}: Data.Delay shape {d.shape} does not match "
+                                     f"(M, R) = {ir.shape[:2]}") from None
+        if not fs_file > 0:
+            raise ValueError(f"{path}: sampling rate must be positive, got {fs_file}")
+        n_dir, n_rec, _ = ir.shape
+        self.file_fs = fs_file
+
+        # Geometry.
+        src = _positions(s, "SourcePosition", path)
+        lis = _positions(s, "ListenerPosition", path, default=[0.0, 0.0, 0.0])
+        view = _positions(s, "ListenerView", path, default=[1.0, 0.0, 0.0])
+        up = _positions(s, "ListenerUp", path, default=[0.0, 0.0, 1.0])
+        try:
+            src, lis, view, up = (np.broadcast_to(a, (n_dir, 3)) for a in (src, lis, view, up))
+        except ValueError:
+            raise ValueError(f"{path}: SourcePosition/ListenerPosition/View/Up must have "
+                             f"1 or M = {n_dir} rows") from None
+        v = view / np.linalg.norm(view, axis=1, keepdims=True)
+        u = up - np.sum(up * v, axis=1, keepdims=True) * v
+        un = np.linalg.norm(u, axis=1, keepdims=True)
+        if np.any(un < 1e-9) or not np.all(np.isfinite(v)):
+            raise ValueError(f"{path}: ListenerView and ListenerUp must be non-zero and "
+                             "not parallel")
+        u = u / un
+        left = np.cross(u, v)
+        rel = src - lis
+        local = np.stack([np.sum(rel * v, 1), np.sum(rel * left, 1), np.sum(rel * u, 1)], 1)
+        dist = np.linalg.norm(local, axis=1)
+        if np.any(dist <= 0):
+            raise ValueError(f"{path}: a source coincides with the listener position")
+        self.directions = Directions.from_vectors(_sofa_to_ours(local))
+        self.distances = dist
+
+        rec = _array(s, "ReceiverPosition", path)
+        if rec.ndim == 3:
+            if not np.allclose(rec, rec[:, :, :1]):
+                raise ValueError(f"{path}: receivers that move between measurements are "
+                                 "not supported")
+            rec = rec[:, :, 0]
+        rec = np.atleast_2d(rec)
+        if rec.shape == (3, 1):
+            rec = rec.T
+        if rec.shape != (n_rec, 3):
+            raise ValueError(f"{path}: ReceiverPosition has shape {rec.shape}, expected "
+                             f"({n_rec}, 3) for {n_rec} receivers")
+
+        class _Rec:  # reuse _positions' Type/Units handling
+            pass
+        r = _Rec()
+        r.ReceiverPosition = rec
+        r.ReceiverPosition_Type = getattr(s, "ReceiverPosition_Type", "cartesian")
+        r.ReceiverPosition_Units = getattr(s, "ReceiverPosition_Units", "metre")
+        self.mic_positions = _sofa_to_ours(_positions(r, "ReceiverPosition", path))
+
+        plane = str(getattr(s, SOURCE_MODEL_ATTRIBUTE, "")).strip().lower() == "plane wave"
+        self.measurement_distance = math.inf if plane else float(np.median(dist))
+
+        # Data.Delay applied as shifts (integer, or fractional in the frequency domain).
+        d_min = float(np.floor(ir_delay.min()))
+        rel_d = ir_delay - d_min
+        if np.any(rel_d > 0):
+            n_new = ir.shape[-1] + int(math.ceil(rel_d.max()))
+            if np.allclose(rel_d, np.round(rel_d)):
+                out = np.zeros(ir.shape[:2] + (n_new,))
+                for (mi, ri), k in np.ndenumerate(np.round(rel_d).astype(int)):
+                    out[mi, ri, k:k + ir.shape[-1]] = ir[mi, ri]
+            else:
+                nfft = 2 * n_new
+                spec = np.fft.rfft(ir, nfft, axis=-1)
+                fk = np.fft.rfftfreq(nfft)
+                spec *= np.exp(-2j * np.pi * fk * rel_d[..., None])
+                out = np.fft.irfft(spec, nfft, axis=-1)[..., :n_new]
+            ir = out
+
+        # Common delay (in samples of the aligned array) and level.
+        hdelay = getattr(s, DELAY_ATTRIBUTE, None)
+        if hdelay is not None:
+            try:
+                tau0 = float(str(hdelay)) + float(np.mean(ir_delay)) - d_min
+            except ValueError:
+                raise ValueError(f"{path}: {DELAY_ATTRIBUTE} = {hdelay!r} is not a "
+                                 "number") from None
+            gain = 1.0
+        else:
+            gd, level = _group_delay_and_level(ir, fs_file)
+            lead = (self.directions.vectors @ self.mic_positions.T) / self.c * fs_file
+            tau0 = float(np.mean(gd + lead))
+            if not level > 0:
+                raise ValueError(f"{path}: the impulse responses are all zero")
+            gain = 1.0 / level
+        self.removed_delay = (tau0 + d_min) / fs_file
+        self.gain = gain
+
+        # Resampling.
+        frac = (Fraction(self.fs).limit_denominator(10 ** 6)
+                / Fraction(fs_file).limit_denominator(10 ** 6)).limit_denominator(5000)
+        up_, down = frac.numerator, frac.denominator
+        if up_ == down:
+            hr, pad = ir, 0
+        else:
+            pad = int(math.ceil(10 * max(up_, down) / up_)) + 2
+            padded = np.pad(ir, [(0, 0), (0, 0), (pad, pad)])
+            # An impulse response (not a signal): keep the transfer, scale by down/up.
+            hr = resample_poly(padded, up_, down, axis=-1) * (down / up_)
+        self.hrirs = np.ascontiguousarray(hr * gain)
+        self.delay = (tau0 + pad) / fs_file
+        self._tree = cKDTree(self.directions.vectors)
+        if n_dir > 1:
+            dd, _ = self._tree.query(self.directions.vectors, k=2)
+            nn = 2 * np.arcsin(np.clip(dd[:, 1] / 2, 0, 1))
+            self.grid_spacing = float(np.percentile(nn, 95))
+        else:
+            self.grid_spacing = 0.0
+        self.coverage_limit = _COVERAGE_FACTOR * self.grid_spacing
+
+    @staticmethod
+    def _mrn(a: np.ndarray, path, name) -> np.ndarray:
+        if a.ndim == 1:
+            a = a[None, None, :]
+        elif a.ndim == 2:   # sofar drops trailing singleton dimensions (N = 1)
+            a = a[:, :, None]
+        if a.ndim != 3 or a.size == 0:
+            raise ValueError(f"{path}: {name} must have shape (M, R, N), got {a.shape}")
+        return a
+
+    # -- protocol --------------------------------------------------------------------
+    @property
+    def n_mics(self) -> int:
+        """Number of receivers N."""
+        return self.mic_positions.shape[0]
+
+    def covered(self, directions: Directions) -> np.ndarray:
+        """Boolean mask (M,): True where a direction is within :attr:`coverage_limit`
+        of a measured direction."""
+        return self._nearest(directions)[1] <= self.coverage_limit + 1e-12
+
+    def _nearest(self, directions: Directions):
+        if not isinstance(directions, Directions):
+            raise ValueError("directions must be a sim.geometry.Directions")
+        dd, idx = self._tree.query(directions.vectors, k=1)
+        ang = 2 * np.arcsin(np.clip(dd / 2, 0, 1))
+        return np.atleast_1d(idx), np.atleast_1d(ang)
+
+    def _measured(self, f: np.ndarray, index=None) -> np.ndarray:
+        """Transfer at measured directions, shape (F, M_sel, N)."""
+        h = self.hrirs if index is None else self.hrirs[index]
+        m, n, L = h.shape
+        t = np.arange(L) / self.fs - self.delay
+        e = np.exp(-2j * np.pi * f[:, None] * t[None, :])          # (F, L)
+        return (e @ h.reshape(m * n, L).T).reshape(f.size, m, n)
+
+    def _sh_operator(self) -> np.ndarray:
+        if self._sh_matrix is None:
+            y = _sh_basis(self.sh_order, self.directions)              # (Mm, Q)
+            gram = y.conj().T @ y
+            deg = np.concatenate([[n] * (2 * n + 1) for n in range(self.sh_order + 1)])
+            lam = self._sh_reg * np.linalg.eigvalsh(gram).max()
+            reg = lam * np.diag(1.0 + deg * (deg + 1.0))
+            self._sh_matrix = np.linalg.solve(gram + reg, y.conj().T)   # (Q, Mm)
+        return self._sh_matrix
+
+    def transfer(self, freqs_hz, directions: Directions, distance=None) -> np.ndarray:
+        """Transfer functions, complex, shape (F, M, N); see the module docstring.
+
+        ``distance`` is validated and ignored (measured at one distance only).
+        """
+        f = check_freqs(freqs_hz)
+        if np.any(f > self.fs / 2 * (1 + 1e-12)):
+            raise ValueError(f"frequencies up to {f.max():g} Hz requested, above the "
+                             f"Nyquist frequency {self.fs / 2:g} Hz of fs = {self.fs:g} Hz")
+        idx, ang = self._nearest(directions)
+        check_distance(distance, directions.n)
+        outside = ang > self.coverage_limit + 1e-12
+        if np.any(outside):
+            el = 90.0 - self.directions.theta_deg
+            msg = (f"{int(outside.sum())} of {directions.n} directions lie more than "
+                   f"{np.rad2deg(self.coverage_limit):.1f} deg from every measured direction "
+                   f"of {self.path.name}; the measurement covers SOFA elevation "
+                   f"{el.min():.0f} to {el.max():.0f} deg (theta {self.directions.theta_deg.min():.0f}"
+                   f" to {self.directions.theta_deg.max():.0f} deg in headroom's frame). "
+                   "Use SofaHead.covered() to restrict the directions.")
+            if self.coverage == "error":
+                raise ValueError(msg)
+            warnings.warn(msg + f" Values there are extrapolated ({self.interpolation}).",
+                          UserWarning, stacklevel=2)
+        if self.interpolation == "nearest":
+            uniq, inv = np.unique(idx, return_inverse=True)
+            return self._measured(f, uniq)[:, inv.ravel(), :]
+        op = self._sh_operator()
+        tau_meas = self._toa()                                          # (Mm, N) s
+        y_req = _sh_basis(self.sh_order, directions)                    # (M, Q)
+        tau_req = (y_req @ (op @ tau_meas)).real                        # (M, N)
+        w = 2j * np.pi * f[:, None, None]
+        x = self._measured(f) * np.exp(w * tau_meas[None])              # (F, Mm, N)
+        coef = np.matmul(op[None], x)                                   # (F, Q, N)
+        return np.matmul(y_req[None], coef) * np.exp(-w * tau_req[None])
+
+    def _toa(self) -> np.ndarray:
+        """Per-IR arrival time (s, relative to the reference): low-frequency group delay."""
+        if self._tau is None:
+            gd, _ = _group_delay_and_level(self.hrirs, self.fs)
+            self._tau = gd / self.fs - self.delay
+        return self._tau
+
+    def __repr__(self) -> str:
+        return (f"SofaHead({self.path.name!r}, {self.convention}, M={self.directions.n}, "
+                f"N={self.n_mics}, fs={self.fs:g}, interpolation={self.interpolation!r})")
+
+
+# --------------------------------------------------------------------------- write_sofa
+def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: int = 256,
+               distance=None, *, delay_samples: int | None = None, title: str | None = None,
+               comment: str | None = None) -> Path:
+    """Export a head model as a SimpleFreeFieldHRIR SOFA file (verified by sofar).
+
+    The impulse responses are ``irfft(H(f_k) exp(-2j pi f_k D / fs), n_taps)`` with
+    ``H = head.transfer(rfftfreq(n_taps, 1/fs), directions, distance)``: the head model's
+    normalised transfer (relative to the free field at the head centre) with a
+    *modelling delay* of ``D = delay_samples`` samples (default ``n_taps // 4``) so that
+    the microphones that lead the head centre stay causal. It is **not** a propagation
+    delay. ``D`` is stored in the custom global attribute ``HeadroomDelaySamples``
+    (also explained in ``GLOBAL_Comment``); :class:`SofaHead` removes it exactly, so
+    reading at the same ``fs`` reproduces ``H`` at the rfft bins (the Nyquist bin of an
+    even ``n_taps`` only in its real part). Responses longer than ``n_taps`` wrap
+    around (time aliasing): choose ``n_taps`` large enough for the model.
+
+    SourcePosition is written in SOFA spherical degrees (azimuth, elevation, radius);
+    the radius is ``distance``, else the head's ``source_distance`` /
+    ``measurement_distance``; for a plane-wave model a nominal 1 m is written and the
+    attribute ``HeadroomSourceModel = "plane wave"`` tells the reader. ReceiverPosition
+    is ``mic_positions`` rotated into SOFA's listener frame (x front, y left).
+
+    Returns the path written (must end in ``.sofa``).
+    """
+    import sofar
+
+    if not (hasattr(head, "transfer") and hasattr(head, "mic_positions")):
+        raise ValueError("head must have transfer() and mic_positions (a HeadModel)")
+    if not isinstance(directions, Directions):
+        raise ValueError("directions must be a sim.geometry.Directions")
+    try:
+        fs = float(fs)
+    except (TypeError, ValueError):
+        raise ValueError(f"fs must be a positive number in Hz, got {fs!r}") from None
+    if not np.isfinite(fs) or fs <= 0:
+        raise ValueError(f"fs must be a positive number in Hz, got {fs}")
+    if int(n_taps) != n_taps or n_taps < 4:
+        raise ValueError(f"n_taps must be an integer >= 4, got {n_taps}")
+    n_taps = int(n_taps)
+    d = n_taps // 4 if delay_samples is None else delay_samples
+    if int(d) != d or not 0 <= d < n_taps:
+        raise ValueError(f"delay_samples must be an integer in [0, n_taps), got {d}")
+    d = int(d)
+    path = Path(path)
+    if path.suffix != ".sofa":
+        raise ValueError(f"the SOFA file name must end in '.sofa', got {path.name}")
+
+    pos = np.atleast_2d(np.asarray(head.mic_positions, dtype=float))
+    n_mics = pos.shape[0]
+    f = np.fft.rfftfreq(n_taps, 1.0 / fs)
+    h_f = np.asarray(head.transfer(f, directions, distance))
+    if h_f.shape != (f.size, directions.n, n_mics):
+        raise ValueError(f"head.transfer returned shape {h_f.shape}, expected "
+                         f"{(f.size, directions.n, n_mics)}")
+    if not np.all(np.isfinite(h_f)):
+        raise ValueError("head.transfer returned non-finite values")
+    x = h_f * np.exp(-2j * np.pi * f * d / fs)[:, None, None]
+    ir = np.fft.irfft(x, n=n_taps, axis=0).transpose(1, 2, 0)           # (M, N, L)
+
+    r = check_distance(distance, directions.n)
+    plane = False
+    if r is None:
+        r0 = getattr(head, "source_distance", None)
+        if r0 is None:
+            r0 = getattr(head, "measurement_distance", None)
+        if r0 is None or not np.isfinite(r0):
+            plane, r0 = True, 1.0
+        r = np.full(directions.n, float(r0))
+    az, el = directions.to_sofa()
+
+    s = sofar.Sofa("SimpleFreeFieldHRIR")
+    s.Data_IR = ir
+    s.Data_Delay = np.zeros((1, n_mics))
+    s.Data_SamplingRate = fs
+    s.SourcePosition = np.stack([az, el, r], axis=1)
+    s.SourcePosition_Type = "spherical"
+    s.SourcePosition_Units = "degree, degree, metre"
+    s.ReceiverPosition = _ours_to_sofa(pos)
+    s.ListenerPosition = np.zeros((1, 3))
+    s.ListenerView = np.array([[1.0, 0.0, 0.0]])
+    s.ListenerUp = np.array([[0.0, 0.0, 1.0]])
+    name = type(head).__name__
+    now = _dt.datetime.now().strftime("%Y-%m-%d %H:%M:%S")
+    try:
+        from sim import __version__ as version
+    except ImportError:  # pragma: no cover
+        version = ""
+    s.GLOBAL_ApplicationName = "headroom"
+    s.GLOBAL_ApplicationVersion = str(version)
+    s.GLOBAL_Title = title or f"headroom {name} head model"
+    s.GLOBAL_Comment = comment or (
+        f"Synthetic head model ({name}, {n_mics} microphones) computed by headroom, not a "
+        "measurement. Impulse responses are relative to the free-field pressure at the "
+        f"head centre (head absent); they contain a modelling delay of {d} samples "
+        f"(stored in HeadroomDelaySamples) and no propagation delay. "
+        + ("Plane-wave model: the source radius 1 m is nominal."
+           if plane else "Point-source model at the given SourcePosition radius."))
+    s.GLOBAL_AuthorContact = "headroom"
+    s.GLOBAL_Organization = "headroom"
+    s.GLOBAL_License = "generated data, no restrictions"
+    s.GLOBAL_DatabaseName = "headroom"
+    s.GLOBAL_ListenerShortName = name
+    s.GLOBAL_History = f"written by headroom write_sofa on {now}"
+    s.GLOBAL_DateCreated = now
+    s.GLOBAL_DateModified = now
+    s.GLOBAL_RoomType = "free field"
+    s.add_attribute(DELAY_ATTRIBUTE, str(d))
+    s.add_attribute(SOURCE_MODEL_ATTRIBUTE, "plane wave" if plane else "point source")
+    s.verify()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sofar.write_sofa(str(path), s)
+    return path

@@ -1,0 +1,172 @@
+"""From a validated :class:`~sim.scenario.Scenario` to heads, rooms, RIRs and mixtures.
+
+Plain functions, used by ``sim.render``, ``sim.experiment`` and the tests::
+
+    sc = load_scenario("scenarios/two_speaker.yaml")
+    head = build_head(sc)
+    room = build_room(sc, head)
+    scene = sc.scenes()[0]
+    rirs = scene_rirs(sc, scene, room)          # {name: (N, T)}
+    m = simulate_scene(sc, scene, quick=True)   # Mixture
+
+Seeds (all derived with :func:`sim.scenario.derive_seed`, stable across processes):
+
+* speech of a source: ``derive_seed(seed, "speech", source name)``; the target and
+  the interferer therefore get different utterance orders even with the same spec
+  (the built-in voices also have disjoint sentence sets), and a source keeps the
+  same material in every scene of the study;
+* mixture (mismatch draw and self-noise): ``derive_seed(seed, "mix")``, the same for
+  every scene, so the microphones' mismatch is a property of the array, not of the
+  scene;
+* room (diffuse tail): ``seed`` itself, passed to ``HeadRoom``.
+"""
+
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+
+from sim.mix import Mixture, mix
+from sim.scenario import HeadConfig, Scenario, SceneSpec, derive_seed
+
+__all__ = ["build_head", "build_room", "scene_rirs", "simulate_scene", "speech_seed"]
+
+
+def build_head(cfg, fs: int | None = None):
+    """The head model of a scenario (or of its ``head`` section).
+
+    Parameters
+    ----------
+    cfg : Scenario or HeadConfig
+    fs : int, optional
+        Sampling rate for a SOFA head; default the scenario's fs (16000 for a bare
+        HeadConfig).
+
+    Returns
+    -------
+    HeadModel
+        ``RigidSphereHead`` (model ``sphere``), ``FreeFieldArray`` (``freefield``: the
+        same microphone layout at ``radius_m`` without the head) or ``SofaHead``.
+    """
+    if isinstance(cfg, Scenario):
+        fs = cfg.fs if fs is None else fs
+        cfg = cfg.head
+    if not isinstance(cfg, HeadConfig):
+        raise TypeError(f"build_head needs a Scenario or HeadConfig, got {type(cfg).__name__}")
+    fs = 16000 if fs is None else fs
+    if cfg.model == "sofa":
+        from sim.head.sofa import SofaHead
+        head = SofaHead(cfg.sofa_path, fs=fs, interpolation=cfg.sofa_interpolation)
+    else:
+        from sim.head.sphere import RigidSphereHead, default_mic_directions
+        dirs = cfg.mic_directions or default_mic_directions()
+        if cfg.model == "sphere":
+            head = RigidSphereHead(radius=cfg.radius_m, mic_directions=dirs)
+        else:
+            from sim.head.freefield import FreeFieldArray
+            head = FreeFieldArray(cfg.radius_m * dirs.vectors)
+    if cfg.n_mics is not None and head.n_mics != cfg.n_mics:
+        raise ValueError(f"head.n_mics: is {cfg.n_mics} but the {cfg.model} head has "
+                         f"{head.n_mics} microphones")
+    return head
+
+
+def build_room(scenario: Scenario, head):
+    """The :class:`sim.room.HeadRoom` of a scenario with ``head`` at its position.
+
+    Optional room settings (``scattering``, ``air_absorption``) are passed only when
+    set to a non-default value; a ValueError names the setting if ``HeadRoom`` does
+    not support it.
+    """
+    from sim.room import HeadRoom
+
+    r = scenario.room
+    t60, absorption = r.t60_s, r.absorption
+    if r.mode == "anechoic" and t60 is None and absorption is None:
+        absorption = 1.0   # HeadRoom wants one of them; unused without reflections
+    kwargs = dict(
+        dimensions=None if r.dimensions_m is None else tuple(r.dimensions_m),
+        mesh=r.mesh,
+        t60=t60,
+        absorption=absorption,
+        head_position=np.asarray(scenario.head.position_m, dtype=float),
+        head_rotation=scenario.head.rotation,
+        fs=scenario.fs,
+        mode=r.mode,
+        max_order=r.max_order,
+        seed=scenario.seed,
+    )
+    try:
+        params = inspect.signature(HeadRoom).parameters
+    except (TypeError, ValueError):
+        params = {}
+    accepts_kwargs = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+    optional = {"scattering": (r.scattering, None), "air_absorption": (r.air_absorption, False)}
+    for name, (value, default) in optional.items():
+        if name in params or accepts_kwargs:
+            if value != default or name in params:
+                kwargs[name] = value
+        elif value != default:
+            raise ValueError(f"room.{name}: {value!r} is not supported by sim.room.HeadRoom")
+    return HeadRoom(head, **kwargs)
+
+
+def scene_rirs(scenario: Scenario, scene: SceneSpec, room) -> dict[str, np.ndarray]:
+    """The (N, T) RIR of every source of ``scene`` (room coordinates), by name."""
+    out = {}
+    for src in scene.sources:
+        h = np.asarray(room.rir(np.asarray(src.position_m, dtype=float)), dtype=float)
+        if h.ndim != 2:
+            raise ValueError(f"room.rir returned shape {h.shape} for {src.name!r}; "
+                             "expected (N, T)")
+        out[src.name] = h
+    return out
+
+
+def speech_seed(scenario: Scenario, source_name: str) -> int:
+    """Seed of a source's speech: from the scenario seed and the source name."""
+    return derive_seed(scenario.seed, "speech", source_name)
+
+
+def simulate_scene(scenario: Scenario, scene: SceneSpec | int = 0, duration_s: float | None = None,
+                   quick: bool = False, *, head=None, room=None,
+                   rirs: dict[str, np.ndarray] | None = None) -> Mixture:
+    """Simulate one scene: speech, RIRs, mixture.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    scene : SceneSpec or int
+        The scene (or its index in ``scenario.scenes()``).
+    duration_s : float, optional
+        Dry speech duration; default ``speech.quick_duration_s`` if ``quick`` else
+        ``speech.duration_s``.
+    quick : bool
+    head, room, rirs : optional
+        Already built objects to reuse (built from the scenario if omitted).
+
+    Returns
+    -------
+    Mixture
+        With ``roles`` of the scene; images keyed by source name.
+    """
+    from sim.speech import speech_signal
+
+    if not isinstance(scene, SceneSpec):
+        scene = scenario.scene(int(scene))
+    if duration_s is None:
+        duration_s = (scenario.speech.quick_duration_s if quick
+                      else scenario.speech.duration_s)
+    if rirs is None:
+        if room is None:
+            head = head if head is not None else build_head(scenario)
+            room = build_room(scenario, head)
+        rirs = scene_rirs(scenario, scene, room)
+    dry = {s.name: speech_signal(s.speech, scenario.fs, duration_s,
+                                 seed=speech_seed(scenario, s.name))
+           for s in scene.sources}
+    h = scenario.head
+    return mix(dry, rirs, scenario.fs, levels_db=scene.levels_db,
+               self_noise_snr_db=h.self_noise_snr_db, mismatch=h.mismatch,
+               seed=derive_seed(scenario.seed, "mix"), roles=scene.roles)

@@ -1,0 +1,238 @@
+"""Physics checks of sim.room.HeadRoom (head-related RIRs in a room)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.signal import butter, csd, sosfiltfilt, welch
+
+from sim.geometry import Directions, rotation_matrix, sphere_grid
+from sim.head import FreeFieldArray
+from sim.room import HeadRoom
+
+try:
+    from sim.head.sphere import default_head
+except ImportError:  # pragma: no cover - the sphere is another module's job
+    default_head = None
+
+FS = 16000
+C = 343.0
+HEAD_POS = np.array([3.05, 2.45, 1.2])
+SRC = HEAD_POS + np.array([0.31, 0.95, 0.05])      # about 1 m away, front-left
+
+
+@pytest.fixture(scope="module")
+def head():
+    if default_head is None:
+        pytest.skip("sim.head.sphere not available")
+    return default_head()
+
+
+@pytest.fixture(scope="module")
+def hybrid_room(head):
+    return HeadRoom(head, dimensions=(6.0, 5.0, 3.0), t60=0.4, head_position=HEAD_POS,
+                    mode="hybrid", seed=0)
+
+
+def _spectrum_error_db(h, expected_fn, fmin=100.0, fmax=7000.0):
+    """Relative error power (dB) of the RIR's spectrum against expected_fn(f) (F, N)."""
+    T = h.shape[1]
+    f = np.fft.rfftfreq(T, 1 / FS)
+    sel = (f >= fmin) & (f <= fmax)
+    Hm = np.fft.rfft(h, axis=1).T[sel]
+    He = expected_fn(f[sel])
+    return 10 * np.log10(np.sum(np.abs(Hm - He) ** 2) / np.sum(np.abs(He) ** 2))
+
+
+def _point_response(head, f, v, rotation=np.eye(3), gain=1.0):
+    r = np.linalg.norm(v)
+    d = Directions.from_vectors((v @ rotation)[None])
+    H = head.transfer(f, d, r)[:, 0, :]
+    return gain * H * (np.exp(-2j * np.pi * f * r / C) / (4 * np.pi * r))[:, None]
+
+
+# ----------------------------------------------------------------------------- anechoic
+def test_anechoic_equals_head_transfer(head):
+    R = rotation_matrix(yaw=0.4, pitch=-0.1, roll=0.05)
+    room = HeadRoom(head, dimensions=(6.0, 5.0, 3.0), t60=0.4, head_position=HEAD_POS,
+                    head_rotation=R, mode="anechoic")
+    h = room.rir(SRC)
+    assert h.shape == (head.n_mics, room.n_samples) and h.dtype == np.float64
+    err = _spectrum_error_db(h, lambda f: _point_response(head, f, SRC - HEAD_POS, R))
+    assert err < -40, err
+
+
+def test_anechoic_free_field_exact():
+    pos = np.array([[0.05, 0.0, 0.0], [-0.05, 0.0, 0.0], [0.0, 0.07, 0.02]])
+    arr = FreeFieldArray(pos)
+    room = HeadRoom(arr, dimensions=(6.0, 5.0, 3.0), t60=0.4, head_position=HEAD_POS,
+                    mode="anechoic")
+    src = HEAD_POS + np.array([-0.4, 0.2, 0.3])
+    err = _spectrum_error_db(room.rir(src), lambda f: _point_response(arr, f, src - HEAD_POS))
+    assert err < -40, err
+
+
+# ------------------------------------------------------------------------- one reflection
+def test_single_reflecting_wall(head):
+    alpha = 0.36                                     # pressure reflection sqrt(1-a) = 0.8
+    absorption = {w: 1.0 for w in ("west", "east", "south", "north", "ceiling")}
+    absorption["floor"] = alpha
+    kw = dict(dimensions=(6.0, 5.0, 3.0), head_position=HEAD_POS, rir_length_s=0.06)
+    room = HeadRoom(head, absorption=absorption, mode="ism", max_order=1, **kw)
+    direct = HeadRoom(head, absorption=absorption, mode="anechoic", **kw)
+    h = room.rir(SRC) - direct.rir(SRC)              # the first reflection alone
+    image = SRC * np.array([1, 1, -1])               # floor image (z -> -z)
+    v = image - HEAD_POS
+    err = _spectrum_error_db(h, lambda f: _point_response(head, f, v, gain=np.sqrt(1 - alpha)))
+    assert err < -40, err
+    # it arrives at the image source's delay
+    env = np.sum(h ** 2, axis=0)
+    assert abs(np.argmax(env) - np.linalg.norm(v) / C * FS) < 3
+
+
+# ------------------------------------------------------------------------------- T60
+def _schroeder_t30(h, band):
+    sos = butter(4, [band / np.sqrt(2), band * np.sqrt(2)], btype="bandpass", fs=FS,
+                 output="sos")
+    x = sosfiltfilt(sos, h)
+    edc = np.cumsum(x[::-1] ** 2)[::-1]
+    edc_db = 10 * np.log10(edc / edc[0])
+    i0, i1 = np.argmax(edc_db <= -5), np.argmax(edc_db <= -35)
+    t = np.arange(i0, i1) / FS
+    return -60 / np.polyfit(t, edc_db[i0:i1], 1)[0]
+
+
+def test_t60_default_room(hybrid_room):
+    h = hybrid_room.rir(SRC)
+    for band in (500, 1000, 2000):
+        t = np.mean([_schroeder_t30(h[n], band) for n in range(h.shape[0])])
+        assert abs(t / 0.4 - 1) < 0.10, (band, t)
+
+
+# --------------------------------------------------------------------- tail energy
+def test_tail_energy_matches_histogram():
+    omni = FreeFieldArray(np.zeros((1, 3)))
+    room = HeadRoom(omni, absorption=0.3, head_position=HEAD_POS, rir_length_s=0.5)
+    hist = np.zeros((1, 150))
+    hist[0, 10:] = 2.0 * (4 * np.pi) ** 2            # energy 2 per 64-sample bin
+    y = room._tail(hist, 64, SRC)[0]
+    assert abs(np.mean(y[1500:7500] ** 2) * 64 / 2.0 - 1) < 0.05
+    assert np.all(y[:300] == 0)                      # nothing before the histogram starts
+
+
+# ----------------------------------------------------------------------- coherence
+def test_tail_coherence_is_diffuse(head, hybrid_room):
+    room = hybrid_room
+    pos = head.mic_positions
+    dist = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+    iu = np.triu_indices(len(pos), 1)
+    near = (iu[0][np.argmin(dist[iu])], iu[1][np.argmin(dist[iu])])
+    far = (iu[0][np.argmax(dist[iu])], iu[1][np.argmax(dist[iu])])
+    rng = np.random.default_rng(1)
+    t0, t1 = int(0.09 * FS), int(0.45 * FS)
+    tt = np.arange(t1 - t0) / FS
+    equalise = 10 ** (3 * tt / 0.4)                  # undo the decay (common to all mics)
+    sums = {}
+    for _ in range(8):
+        src = HEAD_POS + rng.uniform([-2.0, -1.5, -0.6], [2.0, 1.5, 1.2])
+        h = room.rir(src)[:, t0:t1] * equalise
+        for pair in (near, far):
+            i, j = pair
+            f, pij = csd(h[i], h[j], fs=FS, nperseg=256)
+            _, pii = welch(h[i], fs=FS, nperseg=256)
+            _, pjj = welch(h[j], fs=FS, nperseg=256)
+            acc = sums.setdefault(pair, [0, 0, 0])
+            acc[0] = acc[0] + pij
+            acc[1] = acc[1] + pii
+            acc[2] = acc[2] + pjj
+    grid = sphere_grid(5.0)
+    sel = (f >= 200) & (f <= 4000)
+    H = head.transfer(f[sel], grid, room.tail_distance)              # (F, M, N)
+    w = grid.weights
+    for (i, j), (pij, pii, pjj) in sums.items():
+        gamma = (pij / np.sqrt(pii * pjj))[sel]
+        target = np.sum(w * H[:, :, i] * H[:, :, j].conj(), axis=1) / np.sqrt(
+            np.sum(w * np.abs(H[:, :, i]) ** 2, axis=1) * np.sum(w * np.abs(H[:, :, j]) ** 2, axis=1))
+        rms = np.sqrt(np.mean(np.abs(gamma - target) ** 2))
+        assert rms < 0.1, ((i, j), dist[i, j], rms)
+
+
+# ----------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(head_position=(7.0, 2.0, 1.2)), "head_position"),
+    (dict(head_position=(3.0, 2.0, 0.05)), "head_position"),     # head does not fit
+    (dict(t60=0.05), "t60"),
+    (dict(fs=0), "fs"),
+    (dict(mode="foo"), "mode"),
+    (dict(absorption={"floor": 0.3}, t60=None), "absorption"),
+])
+def test_bad_room_input(kwargs, field):
+    arr = FreeFieldArray(np.array([[0.05, 0, 0], [-0.05, 0, 0]]))
+    kw = dict(dimensions=(6.0, 5.0, 3.0), t60=0.4, head_position=HEAD_POS)
+    kw.update(kwargs)
+    with pytest.raises(ValueError, match=field):
+        HeadRoom(arr, **kw)
+
+
+def test_unreachable_t60_message():
+    arr = FreeFieldArray(np.zeros((1, 3)))
+    with pytest.raises(ValueError, match=r"t60 = 0.05 s cannot be reached in the 6 x 5 x 3 m"):
+        HeadRoom(arr, dimensions=(6.0, 5.0, 3.0), t60=0.05, head_position=HEAD_POS)
+
+
+def test_bad_source():
+    arr = FreeFieldArray(np.array([[0.08, 0, 0], [-0.08, 0, 0]]))
+    room = HeadRoom(arr, dimensions=(6.0, 5.0, 3.0), t60=0.4, head_position=HEAD_POS)
+    for bad in [(6.5, 2.0, 1.0), (-0.1, 1.0, 1.0), HEAD_POS + [0.05, 0, 0]]:
+        with pytest.raises(ValueError, match="source_position"):
+            room.rir(bad)
+    with pytest.raises(ValueError, match="inside the head"):
+        room.rir(HEAD_POS + [0.0, 0.08, 0.0])
+
+
+def test_non_watertight_mesh():
+    trimesh = pytest.importorskip("trimesh")
+    box = trimesh.creation.box(extents=(6.0, 5.0, 3.0))
+    box.apply_translation((3.0, 2.5, 1.5))
+    broken = trimesh.Trimesh(box.vertices, box.faces[:-1], process=False)
+    with pytest.raises(ValueError, match="mesh.*watertight"):
+        HeadRoom(FreeFieldArray(np.zeros((1, 3))), mesh=broken, t60=0.4, head_position=HEAD_POS)
+
+
+# --------------------------------------------------------------------- determinism
+def test_determinism(head):
+    kw = dict(dimensions=(6.0, 5.0, 3.0), t60=0.4, head_position=HEAD_POS, rir_length_s=0.25)
+    a = HeadRoom(head, seed=3, **kw).rir(SRC)
+    b = HeadRoom(head, seed=3, **kw).rir(SRC)
+    c = HeadRoom(head, seed=4, **kw).rir(SRC)
+    assert np.array_equal(a, b)
+    late = slice(int(0.1 * FS), None)
+    assert not np.allclose(a[:, late], c[:, late])
+    early = slice(0, int(0.004 * FS) + int(np.linalg.norm(SRC - HEAD_POS) / C * FS))
+    assert np.array_equal(a[:, early], c[:, early])                 # direct path unchanged
+
+
+# ---------------------------------------------------------------------------- mesh
+def test_mesh_box_equals_shoebox(head):
+    trimesh = pytest.importorskip("trimesh")
+    box = trimesh.creation.box(extents=(6.0, 5.0, 3.0))
+    box.apply_translation((3.0, 2.5, 1.5))
+    kw = dict(absorption=0.3, head_position=HEAD_POS, mode="ism", max_order=2,
+              rir_length_s=0.1)
+    mesh_room = HeadRoom(head, mesh=box, **kw)
+    assert len(mesh_room.wall_names) == 6
+    shoe = HeadRoom(head, dimensions=(6.0, 5.0, 3.0), **kw)
+    a, b = mesh_room.rir(SRC), shoe.rir(SRC)
+    assert np.sum((a - b) ** 2) / np.sum(b ** 2) < 1e-6
+
+
+def test_materials_per_band():
+    arr = FreeFieldArray(np.zeros((1, 3)))
+    room = HeadRoom(arr, dimensions=(6.0, 5.0, 3.0), head_position=HEAD_POS,
+                    absorption={"west": "hard_surface", "east": 0.2, "south": [0.1, 0.2, 0.3],
+                                "north": 0.2, "floor": 0.1, "ceiling": 0.5}, mode="ism",
+                    max_order=1, rir_length_s=0.05)
+    assert set(room.absorption) == set(room.wall_names)
+    assert all(a.shape == (len(room.octave_bands),) for a in room.absorption.values())
+    assert room.t60_sabine.shape == room.octave_bands.shape
+    assert np.all(np.isfinite(room.rir(SRC)))
