@@ -1,1 +1,15 @@
-"""RLSFI beamformer design for head-mounted microphone arrays."""
+"""RLSFI beamformer design for head-mounted arrays (Barfuss et al., HSCMA 2017).
+
+Light imports only: cvxpy (the reference solver), matplotlib (figures) and soundfile
+(the command line) are imported where they are used.
+"""
+
+from beamforming.desired import desired_response
+from beamforming.design import design_beamformer
+from beamforming.fir import fir_filters, fir_freqs, fir_response
+from beamforming.measures import beampattern, directivity_index, white_noise_gain
+from beamforming.rlsfi import RLSFIDesign, design_rlsfi, solve_rlsfi
+
+__all__ = ["desired_response", "design_rlsfi", "solve_rlsfi", "RLSFIDesign", "fir_filters",
+           "fir_freqs", "fir_response", "beampattern", "white_noise_gain",
+           "directivity_index", "design_beamformer"]
