@@ -5,11 +5,11 @@ Light imports only: cvxpy (the reference solver), matplotlib (figures) and sound
 """
 
 from beamforming.desired import desired_response
-from beamforming.design import design_beamformer
+from beamforming.beamformer import design_beamformer, design_grid, fir_measures
 from beamforming.fir import fir_filters, fir_freqs, fir_response
 from beamforming.measures import beampattern, directivity_index, white_noise_gain
 from beamforming.rlsfi import RLSFIDesign, design_rlsfi, solve_rlsfi
 
 __all__ = ["desired_response", "design_rlsfi", "solve_rlsfi", "RLSFIDesign", "fir_filters",
            "fir_freqs", "fir_response", "beampattern", "white_noise_gain",
-           "directivity_index", "design_beamformer"]
+           "directivity_index", "design_beamformer", "design_grid", "fir_measures"]

@@ -29,82 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-from beamforming.desired import desired_response
-from beamforming.fir import fir_filters, fir_freqs, fir_response
-from beamforming.measures import directivity_index, look_transfer, white_noise_gain
-from beamforming.rlsfi import RLSFIDesign, design_rlsfi
-from sim.geometry import DEFAULT_FS, Directions, ring_grid, sphere_grid
+from beamforming.beamformer import design_beamformer, fir_measures
+from beamforming.fir import fir_freqs
+from beamforming.measures import directivity_index
+from sim.geometry import DEFAULT_FS, Directions, sphere_grid
 
-__all__ = ["design_beamformer", "design_grid", "fir_measures", "load_head", "main"]
-
-
-def design_grid(dim: str) -> Directions:
-    """The design grid: ``ring_grid(90)`` (the head's horizontal plane, theta = 90 deg,
-    72 directions) for ``"1d"``, ``sphere_grid(5)`` (2522 directions) for ``"2d"``."""
-    if dim == "1d":
-        return ring_grid(90.0)
-    if dim == "2d":
-        return sphere_grid(5.0)
-    raise ValueError(f"dim must be '1d' or '2d', got {dim!r}")
-
-
-def design_beamformer(head, look: Directions, dim: str = "2d", wng_db: float = -20.0,
-                      beamwidth_deg: float = 20.0, fs: float = DEFAULT_FS,
-                      length: int = 1024, solver: str = "fast", G=None,
-                      window=None) -> tuple[RLSFIDesign, np.ndarray]:
-    """RLSFI design at the FIR frequencies and its FIR filters.
-
-    Parameters
-    ----------
-    head : HeadModel
-    look : Directions
-        Look direction (length 1).
-    dim : {"2d", "1d"}
-        ``"2d"``: design over ``sphere_grid(5)``; ``"1d"``: over ``ring_grid(90)``,
-        the horizontal plane of the head (theta = 90 deg).
-    wng_db : float
-        WNG lower bound, dB.
-    beamwidth_deg : float
-        -3 dB beamwidth of the desired response, degrees.
-    fs : float
-        Sampling rate, Hz.
-    length : int
-        FIR length L; the design frequencies are ``np.fft.rfftfreq(L, 1/fs)``.
-    solver : {"fast", "cvxpy"}
-    G : ndarray, shape (L/2+1, M, N), optional
-        Precomputed transfers of the design grid at those frequencies.
-    window : optional
-        FIR window (see :func:`beamforming.fir.fir_filters`).
-
-    Returns
-    -------
-    design : RLSFIDesign
-    fir : ndarray, float, shape (N, L)
-        Causal FIR filters with a modelling delay of L/2 samples.
-    """
-    grid = design_grid(dim)
-    freqs = fir_freqs(length, fs)
-    b = desired_response(grid, look, beamwidth_deg)
-    des = design_rlsfi(head, freqs, grid, b, look, wng_db, solver=solver, G=G)
-    return des, fir_filters(des.weights, fs, length, window=window)
-
-
-def fir_measures(design: RLSFIDesign, fir, head, fs: float, freqs_hz, di_grid=None,
-                 block: int = 128) -> dict:
-    """WNG and DI (dB) of the FIR filters at any frequencies, in frequency blocks.
-
-    Returns a dict with ``freqs_hz``, ``wng_db`` and ``di_db`` (each (F,)).
-    """
-    f = np.asarray(freqs_hz, dtype=float)
-    di_grid = sphere_grid(5.0) if di_grid is None else di_grid
-    w = fir_response(fir, f, fs)
-    d = look_transfer(head, f, design.look)
-    wng = white_noise_gain(w, head, f, design.look, d=d)
-    di = np.empty(f.size)
-    for s in range(0, f.size, block):
-        sl = slice(s, s + block)
-        di[sl] = directivity_index(w[sl], head, f[sl], design.look, grid=di_grid, d=d[sl])
-    return dict(freqs_hz=f, wng_db=wng, di_db=di)
+__all__ = ["load_head", "main"]
 
 
 def load_head(spec: str, fs: float = DEFAULT_FS):

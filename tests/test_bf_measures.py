@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from beamforming.design import design_beamformer, fir_measures
+from beamforming.beamformer import design_beamformer, fir_measures
 from beamforming.desired import desired_response
 from beamforming.fir import fir_filters, fir_freqs, fir_response
 from beamforming.measures import beampattern, directivity_index, white_noise_gain
-from sim.geometry import Directions, great_circle_angle, ring_grid, sphere_grid
+from sim.geometry import Directions, great_circle_angle, sphere_grid
 from sim.head import FreeFieldArray
 from sim.head.sphere import default_head
 

@@ -445,7 +445,7 @@ def test_build_heads(tmp_path):
     assert isinstance(h, FreeFieldArray) and h.n_mics == 3
     np.testing.assert_allclose(np.linalg.norm(h.mic_positions, axis=1), 0.05)
     # a SOFA head written next to the scenario, referenced relatively
-    sofa = write_sofa(RigidSphereHead(mic_directions=default_head().mic_directions[:4]),
+    write_sofa(RigidSphereHead(mic_directions=default_head().mic_directions[:4]),
                       tmp_path / "four.sofa", ring_grid(90.0, 30.0), fs=16000, n_taps=64)
     d["head"] = {"model": "sofa", "sofa_path": "four.sofa", "n_mics": 4,
                  "position_m": [2.8, 2.2, 1.2]}

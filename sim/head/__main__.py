@@ -6,7 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from sim.head.figures import frontmost_mic, leftmost_mic, plot_head_layout, plot_transfer_magnitude
 from sim.head.sphere import default_head
