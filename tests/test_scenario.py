@@ -446,7 +446,7 @@ def test_build_heads(tmp_path):
     np.testing.assert_allclose(np.linalg.norm(h.mic_positions, axis=1), 0.05)
     # a SOFA head written next to the scenario, referenced relatively
     write_sofa(RigidSphereHead(mic_directions=default_head().mic_directions[:4]),
-                      tmp_path / "four.sofa", ring_grid(90.0, 30.0), fs=16000, n_taps=64)
+               tmp_path / "four.sofa", ring_grid(90.0, 30.0), fs=16000, n_taps=64)
     d["head"] = {"model": "sofa", "sofa_path": "four.sofa", "n_mics": 4,
                  "position_m": [2.8, 2.2, 1.2]}
     p = tmp_path / "s.yaml"
