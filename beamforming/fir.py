@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sim.checks import sampling_rate
 from sim.head.base import check_freqs
 
 __all__ = ["fir_filters", "fir_response", "fir_freqs"]
@@ -40,20 +41,13 @@ __all__ = ["fir_filters", "fir_response", "fir_freqs"]
 
 def fir_freqs(length: int, fs: float) -> np.ndarray:
     """Design frequencies of a length-``length`` FIR: ``np.fft.rfftfreq(length, 1/fs)`` (Hz)."""
-    return np.fft.rfftfreq(_check_length(length), 1.0 / _check_fs(fs))
+    return np.fft.rfftfreq(_check_length(length), 1.0 / sampling_rate(fs))
 
 
 def _check_length(length) -> int:
     if int(length) != length or length < 2:
         raise ValueError(f"FIR length must be an integer >= 2, got {length}")
     return int(length)
-
-
-def _check_fs(fs) -> float:
-    fs = float(fs)
-    if not np.isfinite(fs) or fs <= 0:
-        raise ValueError(f"fs must be positive, got {fs}")
-    return fs
 
 
 def _default_delay(length, delay):
@@ -94,7 +88,7 @@ def fir_filters(weights, fs: float, length: int = 1024, delay: float | None = No
         One filter per microphone; output ``y = sum_n h_n * x_n``.
     """
     L = _check_length(length)
-    fs = _check_fs(fs)
+    fs = sampling_rate(fs)
     w = np.asarray(weights)
     nf = L // 2 + 1
     if w.ndim != 2 or w.shape[0] != nf:
@@ -147,7 +141,7 @@ def fir_response(filters, freqs_hz, fs: float, delay: float | None = None) -> np
     if h.ndim != 2:
         raise ValueError(f"filters must have shape (N, L), got {h.shape}")
     L = h.shape[1]
-    fs = _check_fs(fs)
+    fs = sampling_rate(fs)
     f = check_freqs(freqs_hz)
     D = _default_delay(L, delay)
     phase = np.exp(-2j * np.pi * np.outer(f / fs, np.arange(L) - D))   # (F, L)

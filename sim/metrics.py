@@ -24,6 +24,8 @@ import warnings
 
 import numpy as np
 
+from sim.checks import sampling_rate
+
 __all__ = [
     "FWSEG_MIN_DB",
     "FWSEG_MAX_DB",
@@ -79,16 +81,6 @@ def _as_signal(x, name: str) -> np.ndarray:
     return a
 
 
-def _check_fs(fs) -> float:
-    try:
-        fs = float(fs)
-    except (TypeError, ValueError):
-        raise ValueError(f"fs must be a positive number (Hz), got {fs!r}") from None
-    if not np.isfinite(fs) or fs <= 0:
-        raise ValueError(f"fs must be a positive, finite sampling rate in Hz, got {fs!r}")
-    return fs
-
-
 def _check_same_length(a: np.ndarray, b: np.ndarray, names: tuple[str, str]) -> None:
     if a.shape != b.shape:
         raise ValueError(
@@ -122,7 +114,7 @@ def fwsegsnr_params(fs: float) -> dict:
         ``n_active_bins`` (bins 0..n_active_bins-1 hold every non-zero filter tap).
         At 16 kHz: winlength 480, skiprate 120, n_fft 1024; at 8 kHz: 240, 60, 512.
     """
-    fs = _check_fs(fs)
+    fs = sampling_rate(fs)
     winlength = _matlab_round(30 * fs / 1000)           # round(30*sample_rate/1000)
     skiprate = int(math.floor(winlength / 4))           # floor(winlength/4)
     if skiprate < 1:
@@ -218,7 +210,7 @@ class FwSegSnrReference:
     """
 
     def __init__(self, reference, fs):
-        self.fs = _check_fs(fs)
+        self.fs = sampling_rate(fs)
         ref = _as_signal(reference, "reference")
         self.params = fwsegsnr_params(self.fs)
         dead = np.flatnonzero(~self.params["crit_filter"].any(axis=1))
@@ -496,7 +488,7 @@ def pesq_wb(reference, processed, fs) -> float:
     from pesq import PesqError
     from pesq import pesq as _pesq
 
-    fs = _check_fs(fs)
+    fs = sampling_rate(fs)
     ref = _as_signal(reference, "reference")
     deg = _as_signal(processed, "processed")
     _check_same_length(ref, deg, ("reference", "processed"))
@@ -542,7 +534,7 @@ def stoi(reference, processed, fs, extended: bool = False) -> float:
     """
     from pystoi import stoi as _stoi
 
-    fs = _check_fs(fs)
+    fs = sampling_rate(fs)
     ref = _as_signal(reference, "reference")
     deg = _as_signal(processed, "processed")
     _check_same_length(ref, deg, ("reference", "processed"))

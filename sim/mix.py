@@ -41,6 +41,8 @@ from typing import Mapping
 import numpy as np
 from scipy.signal import hilbert, oaconvolve
 
+from sim.checks import sampling_rate
+
 __all__ = ["Mixture", "mix", "mismatch_gains", "write_wav"]
 
 
@@ -172,11 +174,7 @@ def mix(dry: Mapping[str, np.ndarray], rirs: Mapping[str, np.ndarray], fs: int,
     -------
     Mixture
     """
-    if not isinstance(fs, (int, np.integer)) or isinstance(fs, bool) or fs <= 0:
-        if isinstance(fs, float) and fs.is_integer() and fs > 0:
-            fs = int(fs)
-        else:
-            raise ValueError(f"fs must be a positive integer in Hz, got {fs!r}")
+    fs = sampling_rate(fs, whole=True)
     if not dry:
         raise ValueError("mix needs at least one source")
     if set(dry) != set(rirs):
@@ -259,8 +257,7 @@ def write_wav(path, signals, fs: int, subtype: str = "FLOAT") -> Path:
         raise ValueError(f"signals must have shape (N, T) with T > 0, got {x.shape}")
     if not np.all(np.isfinite(x)):
         raise ValueError(f"{path}: signals contain non-finite values")
-    if not isinstance(fs, (int, np.integer)) or fs <= 0:
-        raise ValueError(f"fs must be a positive integer in Hz, got {fs!r}")
+    fs = sampling_rate(fs, whole=True)
     subtype = subtype.upper()
     if subtype.startswith("PCM"):
         peak = float(np.max(np.abs(x)))

@@ -105,7 +105,8 @@ import numpy as np
 import pyroomacoustics as pra
 from pyroomacoustics.acoustics import antoni_magnitude_octave_filter_response
 
-from sim.geometry import SPEED_OF_SOUND, DEFAULT_FS, Directions, fibonacci_grid
+from sim.checks import sampling_rate
+from sim.geometry import DEFAULT_FS, SPEED_OF_SOUND, Directions, fibonacci_grid
 
 __all__ = ["HeadRoom", "DEFAULT_DIMENSIONS", "DEFAULT_HEAD_POSITION", "DEFAULT_T60",
            "SHOEBOX_WALLS", "schroeder_t60"]
@@ -217,11 +218,7 @@ class HeadRoom:
                  air_absorption=False, c=SPEED_OF_SOUND, seed=0, rir_length_s=None,
                  n_tail_directions=1024, tail_method="covariance"):
         self.head = head
-        if not (np.isscalar(fs) and np.isfinite(fs) and fs > 0):
-            raise ValueError(f"fs must be a positive sampling rate in Hz, got {fs!r}")
-        if float(fs) != int(fs):
-            raise ValueError(f"fs must be a whole number of Hz, got {fs!r}")
-        self.fs = int(fs)
+        self.fs = sampling_rate(fs, whole=True)
         if mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
         self.mode = mode

@@ -30,6 +30,8 @@ import numpy as np
 import soundfile as sf
 from scipy.signal import resample_poly
 
+from sim.checks import sampling_rate
+
 __all__ = [
     "AUDIO_SUFFIXES",
     "builtin_root",
@@ -137,16 +139,6 @@ def speech_files(spec: str | os.PathLike) -> list[Path]:
     return files
 
 
-def _check_fs(fs) -> int:
-    try:
-        ok = float(fs) == int(fs) and int(fs) > 0
-    except (TypeError, ValueError, OverflowError):
-        ok = False
-    if not ok or isinstance(fs, bool):
-        raise ValueError(f"fs must be a positive integer number of hertz, got {fs!r}")
-    return int(fs)
-
-
 @lru_cache(maxsize=512)
 def _read(path: str, mtime_ns: int, size: int, fs: int) -> np.ndarray:
     """Read the first channel of ``path`` resampled to ``fs`` (cached, read-only)."""
@@ -195,7 +187,7 @@ def load_utterances(spec: str | os.PathLike, fs: int) -> list[np.ndarray]:
     ValueError
         For an unmatched spec, an unreadable file or an invalid ``fs``.
     """
-    fs = _check_fs(fs)
+    fs = sampling_rate(fs, whole=True)
     return [_load(p, fs).copy() for p in speech_files(spec)]
 
 
@@ -295,7 +287,7 @@ def speech_signal(spec: str | os.PathLike, fs: int, duration_s: float | None,
         positive finite number (or gives zero samples), a negative or non-finite
         ``gap_s``, or a selection that is entirely silent.
     """
-    fs = _check_fs(fs)
+    fs = sampling_rate(fs, whole=True)
     if duration_s is not None:
         try:
             d = float(duration_s)

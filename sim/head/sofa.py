@@ -68,6 +68,7 @@ import numpy as np
 from scipy.signal import resample_poly
 from scipy.spatial import cKDTree
 
+from sim.checks import sampling_rate
 from sim.geometry import SPEED_OF_SOUND, Directions
 from sim.head.base import check_distance, check_freqs
 
@@ -279,12 +280,7 @@ class SofaHead:
     def __init__(self, path, fs: float = 16000, interpolation: str = "nearest",
                  sh_order: int | None = None, coverage: str = "warn",
                  sh_regularization: float = 1e-6, c: float = SPEED_OF_SOUND):
-        try:
-            fs = float(fs)
-        except (TypeError, ValueError):
-            raise ValueError(f"fs must be a positive number in Hz, got {fs!r}") from None
-        if not np.isfinite(fs) or fs <= 0:
-            raise ValueError(f"fs must be a positive number in Hz, got {fs}")
+        fs = sampling_rate(fs)
         if interpolation not in ("nearest", "spherical_harmonics"):
             raise ValueError(f"unknown interpolation {interpolation!r}; "
                              "use 'nearest' or 'spherical_harmonics'")
@@ -598,12 +594,7 @@ def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: in
         raise ValueError("head must have transfer() and mic_positions (a HeadModel)")
     if not isinstance(directions, Directions):
         raise ValueError("directions must be a sim.geometry.Directions")
-    try:
-        fs = float(fs)
-    except (TypeError, ValueError):
-        raise ValueError(f"fs must be a positive number in Hz, got {fs!r}") from None
-    if not np.isfinite(fs) or fs <= 0:
-        raise ValueError(f"fs must be a positive number in Hz, got {fs}")
+    fs = sampling_rate(fs)
     if int(n_taps) != n_taps or n_taps < 4:
         raise ValueError(f"n_taps must be an integer >= 4, got {n_taps}")
     n_taps = int(n_taps)

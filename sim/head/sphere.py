@@ -76,6 +76,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim.checks import positive_number
 from sim.geometry import SPEED_OF_SOUND, Directions
 from sim.head.base import check_distance, check_freqs
 
@@ -303,16 +304,6 @@ def _surface_response(x: np.ndarray, mu: np.ndarray, rho: np.ndarray | None) -> 
 # ----------------------------------------------------------------------------------
 # the head model
 # ----------------------------------------------------------------------------------
-def _check_radius(radius) -> float:
-    try:
-        r = float(radius)
-    except (TypeError, ValueError):
-        raise ValueError(f"radius must be a number in metres, got {radius!r}") from None
-    if not np.isfinite(r) or r <= 0:
-        raise ValueError(f"radius must be finite and > 0 m, got {radius!r}")
-    return r
-
-
 @dataclass(frozen=True, eq=False)
 class RigidSphereHead:
     """Microphones on the surface of a rigid sphere (exact scattering series).
@@ -352,7 +343,7 @@ class RigidSphereHead:
     mic_positions: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
-        r = _check_radius(self.radius)
+        r = positive_number(self.radius, "radius", "m")
         object.__setattr__(self, "radius", r)
         if not isinstance(self.mic_directions, Directions):
             raise ValueError("mic_directions must be a sim.geometry.Directions "
@@ -389,7 +380,7 @@ class RigidSphereHead:
         if not np.all(np.isfinite(pos)):
             raise ValueError("positions must be finite")
         norms = np.linalg.norm(pos, axis=1)
-        r = _check_radius(norms[0] if radius is None else radius)
+        r = positive_number(norms[0] if radius is None else radius, "radius", "m")
         bad = np.flatnonzero(np.abs(norms - r) > rtol * r)
         if bad.size:
             i = int(bad[0])

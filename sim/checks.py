@@ -1,0 +1,48 @@
+"""Input checks shared by every module, so that bad input gets one clear ValueError.
+
+Plain functions that take the user's value and its name and return it converted, or
+raise a ``ValueError`` that names the parameter, its unit and the offending value.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+__all__ = ["positive_number", "sampling_rate"]
+
+
+def positive_number(value, name: str, unit: str = "") -> float:
+    """``value`` as a finite float > 0, else a ValueError naming ``name`` and ``unit``.
+
+    >>> positive_number(0.0875, "radius", "m")
+    0.0875
+    """
+    units = f" {unit}" if unit else ""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number{units}, got {value!r}")
+    x = float(value)
+    if not np.isfinite(x) or x <= 0:
+        raise ValueError(f"{name} must be finite and > 0{units}, got {value!r}")
+    return x
+
+
+def sampling_rate(fs, *, whole: bool = False) -> float | int:
+    """Validate a sampling rate in Hz.
+
+    Parameters
+    ----------
+    fs : number
+        Sampling rate in Hz; must be finite and > 0.
+    whole : bool
+        Require a whole number of hertz (for audio files and sample-exact delays) and
+        return it as ``int``.
+    """
+    kind = "a positive whole number of Hz" if whole else "a positive sampling rate in Hz"
+    if isinstance(fs, bool) or not isinstance(fs, numbers.Real):
+        raise ValueError(f"fs must be {kind}, got {fs!r}")
+    x = float(fs)
+    if not np.isfinite(x) or x <= 0 or (whole and not x.is_integer()):
+        raise ValueError(f"fs must be {kind}, got {fs!r}")
+    return int(x) if whole else x
