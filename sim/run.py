@@ -1,0 +1,122 @@
+"""Run the two-speaker study of a scenario and write its report.
+
+Usage::
+
+    python -m sim.run SCENARIO [--out DIR] [--quick] [--no-progress] [--cache DIR]
+                               [--workers N]
+
+* ``SCENARIO``: a YAML scenario with a ``study`` section (e.g.
+  ``scenarios/two_speaker.yaml``). A bad scenario is reported as one clear message
+  (every problem on its own line) and exits with status 2 before any work is done.
+* ``--out``: report directory; default ``reports/`` for the default scenario
+  (``scenarios/two_speaker.yaml``) and ``out/<scenario name>/`` otherwise
+  (``out/<name>-quick/`` with ``--quick``).
+* ``--quick``: speech of ``speech.quick_duration_s`` seconds per source.
+* ``--cache``: cache directory for designs, transfer matrices and RIRs (default
+  ``$HEADROOM_CACHE`` or ``./.cache/headroom``; ``off`` disables it).
+
+At the end a one-screen summary: the two fwSegSNR tables, the study's claims tested on
+the data, the files written and the wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+DEFAULT_SCENARIO = Path("scenarios") / "two_speaker.yaml"
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m sim.run", description=__doc__.split("\n\n")[0])
+    p.add_argument("scenario", help="YAML scenario file with a 'study' section")
+    p.add_argument("--out", default=None, help="report directory (default: reports/ for the "
+                   "default scenario, else out/<name>/)")
+    p.add_argument("--quick", action="store_true", help="short speech (speech.quick_duration_s)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--cache", default=None, help="cache directory ('off' disables caching)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default 2)")
+    return p
+
+
+def _default_out(scenario_path: Path, name: str, quick: bool) -> Path:
+    try:
+        is_default = scenario_path.resolve() == DEFAULT_SCENARIO.resolve()
+    except OSError:
+        is_default = False
+    if is_default and not quick:
+        return Path("reports")
+    return Path("out") / (f"{name}-quick" if quick else name)
+
+
+def summary_text(result, wall_s: float) -> str:
+    """The one-screen summary printed at the end of a run."""
+    from sim.report import claims, design_table
+
+    s = result.summary()
+    chans = ["input"] + [f"rlsfi_{d}" for d in result.plan.dims]
+    lines = [f"== {result.plan.name}: {result.info['n_scenes']} scenes, "
+             f"{result.info['duration_s']:.1f} s of speech per source"
+             f"{' (quick)' if result.info.get('quick') else ''} ==",
+             "fwSegSNR / dB, mean over interferer azimuths (+/- std)"]
+    for theta, part in s.groupby("theta_int_deg", sort=False):
+        hdr = f"  theta_int = {theta:g} deg   " + "".join(f"{c:>16s}" for c in chans)
+        lines.append(hdr)
+        for _, r in part.iterrows():
+            cells = "".join(f"{r[f'{c}_db']:>9.2f} +/-{r[f'{c}_std_db']:4.2f}" for c in chans)
+            lines.append(f"    az {r.target_azimuth_deg:5.0f} deg        {cells}")
+        means = "".join(f"{part[f'{c}_db'].mean():>16.2f}" for c in chans)
+        lines.append(f"    mean                {means}")
+    try:
+        design = design_table(result)
+    except Exception:  # noqa: BLE001
+        design = None
+    lines.append("Claims of the study, tested on these data:")
+    for c in claims(s, design):
+        mark = {True: "REPRODUCED", False: "NOT reproduced", None: "n/a"}[c["reproduced"]]
+        lines.append(f"  [{mark}] {c['claim']}\n      {c['evidence']}")
+    if result.files:
+        lines.append("Files written:")
+        lines += [f"  {p}" for p in result.files]
+    t = result.timings
+    lines.append(f"Wall time {wall_s:.1f} s (designs {t.get('designs_s', 0):.1f} s, RIRs "
+                 f"{t.get('rirs_s', 0):.1f} s, evaluation {t.get('evaluation_s', 0):.1f} s, "
+                 f"report {t.get('report_s', 0):.1f} s; cache {result.info['cache']['hits']} hits"
+                 f" / {result.info['cache']['misses']} misses)")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    t0 = time.perf_counter()
+    from sim.scenario import ScenarioError, load_scenario
+
+    path = Path(args.scenario)
+    try:
+        scenario = load_scenario(path)
+        if scenario.study is None:
+            raise ScenarioError([("study", "missing: sim.run needs the study grid (a 'study' "
+                                  "section); use python -m sim.render for single scenes")],
+                                str(path))
+    except ScenarioError as exc:
+        print(f"error: invalid scenario\n{exc}", file=sys.stderr)
+        return 2
+
+    from sim.cache import Cache
+    from sim.experiment import run_study
+
+    out = Path(args.out) if args.out else _default_out(path, scenario.name, args.quick)
+    if args.cache is not None and args.cache.strip().lower() in {"off", "none", "0"}:
+        cache = Cache(enabled=False)
+    else:
+        cache = Cache(args.cache)
+    result = run_study(scenario, quick=args.quick, out_dir=out, progress=not args.no_progress,
+                       cache=cache, workers=args.workers)
+    print(summary_text(result, time.perf_counter() - t0))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

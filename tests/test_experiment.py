@@ -1,0 +1,301 @@
+"""The two-speaker study: linear shortcut, quick-run regression, golden table, report, CLI.
+
+The quick study (default scenario, ``speech.quick_duration_s`` = 15 s per source, the
+full 84-scene grid, fresh cache) runs once per module (about 25-40 s on the 2-core
+reference machine, cold cache).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sim.cache import Cache
+from sim.experiment import (
+    TargetScorer,
+    design_beamformer_cached,
+    effective_response,
+    evaluate_scene,
+    frontmost_mic,
+    naive_output,
+    render,
+    run_study,
+)
+from sim.metrics import fwsegsnr, si_sdr
+from sim.scenario import load_scenario
+from sim.scene import build_head, build_room, simulate_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "scenarios" / "two_speaker.yaml"
+KEMAR_SCENARIO = ROOT / "scenarios" / "two_speaker_kemar.yaml"
+KEMAR_SOFA = ROOT.parent / "shared" / "data" / "hrtf" / "mit_kemar_normal_pinna.sofa"
+GOLDEN = ROOT / "tests" / "golden" / "two_speaker_quick_fwsegsnr.csv"
+
+FWSEGSNR_COLUMNS = [
+    "theta_int_deg", "target_azimuth_deg", "input_db", "rlsfi_1d_db", "rlsfi_2d_db",
+    "input_std_db", "input_min_db", "input_max_db",
+    "rlsfi_1d_std_db", "rlsfi_1d_min_db", "rlsfi_1d_max_db",
+    "rlsfi_2d_std_db", "rlsfi_2d_min_db", "rlsfi_2d_max_db",
+    "input_si_sdr_db", "rlsfi_1d_si_sdr_db", "rlsfi_2d_si_sdr_db",
+]
+
+#: Margins by which the 2-D output must beat the 1-D output and the input at every
+#: (theta_int, target azimuth) of the quick run. Measured when this test was written:
+#: smallest 2-D - 1-D margin +0.92 dB, smallest 2-D - input margin +2.28 dB (15 s of
+#: speech, rigid-sphere head); the thresholds leave ~0.4 dB / 0.8 dB of room.
+MARGIN_2D_OVER_1D_DB = 0.5
+MARGIN_2D_OVER_INPUT_DB = 1.5
+
+#: Golden tolerance, dB (absolute, every column). The whole chain is deterministic
+#: (seeded speech order, seeded room tail, deterministic designs); re-runs on one
+#: machine agree bit for bit and other BLAS/FFT builds move values by ~1e-10 dB. Any
+#: real change of a stage (speech material or levels, RIRs, head model, design, FIR,
+#: metric) moves at least one of the 238 numbers by far more than 0.01 dB.
+GOLDEN_ATOL_DB = 0.01
+
+
+# ------------------------------------------------------------------------ fixtures
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    base = tmp_path_factory.mktemp("study")
+    res = run_study(load_scenario(SCENARIO), quick=True, out_dir=base / "out",
+                    progress=False, cache=Cache(base / "cache"))
+    return res, base / "out"
+
+
+@pytest.fixture(scope="module")
+def small_setup(tmp_path_factory):
+    """Default head and room, one target + one interferer, one 2-D design, 0.75 s."""
+    sc = load_scenario(SCENARIO)
+    head = build_head(sc)
+    room = build_room(sc, head)
+    scene = sc.scenes()[3 * 6 + 6 + 2]          # target 90 deg, raised interferer at 75 deg
+    cache = Cache(tmp_path_factory.mktemp("c"))
+    t = scene.source("target")
+    design = design_beamformer_cached(head, t.direction, "2d", fs=sc.fs, cache=cache)
+    return sc, head, room, scene, design
+
+
+# --------------------------------------------------------- the linear shortcut
+def test_linear_path_equals_naive_12_channel_path(small_setup):
+    """sum_n rir_n * h_n applied to the dry signal == 12 convolutions + filter-and-sum."""
+    sc, head, room, scene, design = small_setup
+    rng = np.random.default_rng(1)
+    n = 12000                                     # 0.75 s
+    dry = {"target": rng.standard_normal(n), "interferer": rng.standard_normal(n)}
+    rirs = {s.name: room.rir(s.position_m) for s in scene.sources}
+    naive = naive_output(dry, rirs, design.fir)
+    for name in dry:
+        fast = render(dry[name], effective_response(rirs[name], design.fir), n)
+        err = np.max(np.abs(fast - naive[name])) / np.max(np.abs(naive[name]))
+        assert err < 1e-9, (name, err)
+    # the input channel too (no beamformer): image at the frontmost microphone
+    m0 = frontmost_mic(head)
+    mics = naive_output(dry, rirs, None)
+    for name in dry:
+        fast = render(dry[name], rirs[name][m0], n)
+        assert np.max(np.abs(fast - mics[name][m0])) <= 1e-9 * np.max(np.abs(mics[name][m0]))
+
+
+def test_evaluate_scene_matches_mix_and_metrics(small_setup):
+    """evaluate_scene == fwSegSNR / SI-SDR of sim.mix's mixture (independent path)."""
+    sc, head, room, scene, design = small_setup
+    rirs = {s.name: room.rir(s.position_m) for s in scene.sources}
+    m = simulate_scene(sc, scene, duration_s=2.0, rirs=rirs)
+    from sim.scene import speech_seed
+    from sim.speech import speech_signal
+
+    dry = {}
+    for s in scene.sources:
+        x = speech_signal(s.speech, sc.fs, 2.0, seed=speech_seed(sc, s.name))
+        dry[s.name] = x / np.sqrt(np.mean(x ** 2))      # mix(): unit mean power, 0 dB
+    n = len(dry["target"])
+    got = evaluate_scene(head, None, {"rlsfi_2d": design}, scene.positions, dry, sc.fs,
+                         rirs=rirs)
+    m0 = frontmost_mic(head)
+    ref_in = m.images["target"][m0][:n]
+    mix_in = m.mixture[m0][:n]
+    assert got["input_db"] == pytest.approx(fwsegsnr(ref_in, mix_in, sc.fs), abs=1e-9)
+    assert got["input_si_sdr_db"] == pytest.approx(si_sdr(ref_in, mix_in), abs=1e-8)
+    # beamformer output of the 12-channel mixture, the naive way
+    y_t = sum(np.convolve(m.images["target"][k][:n], design.fir[k])[:n] for k in range(12))
+    y = sum(np.convolve(m.mixture[k][:n], design.fir[k])[:n] for k in range(12))
+    assert got["rlsfi_2d_db"] == pytest.approx(fwsegsnr(y_t, y, sc.fs), abs=1e-8)
+    assert got["rlsfi_2d_si_sdr_db"] == pytest.approx(si_sdr(y_t, y), abs=1e-7)
+
+
+def test_target_scorer_equals_metrics():
+    rng = np.random.default_rng(3)
+    ref = rng.standard_normal(8000)
+    sc = TargetScorer(ref, 16000)
+    for k in range(3):
+        est = ref * (0.5 + k) + rng.standard_normal(8000) * (0.1 + k) + 0.3
+        got = sc.score(est)
+        assert got["si_sdr"] == pytest.approx(si_sdr(ref, est), rel=1e-9)
+        assert got["fwsegsnr"] == pytest.approx(fwsegsnr(ref, est, 16000), abs=1e-12)
+
+
+# ---------------------------------------------------------------- the quick study
+def test_quick_run_2d_beats_1d_and_input(quick):
+    res, _ = quick
+    s = res.summary()
+    assert len(s) == 14 and set(s.theta_int_deg) == {90.0, 73.3}
+    m1 = s.rlsfi_2d_db - s.rlsfi_1d_db
+    m0 = s.rlsfi_2d_db - s.input_db
+    assert (m1 >= MARGIN_2D_OVER_1D_DB).all(), s.assign(margin=m1)[["theta_int_deg",
+                                                                      "target_azimuth_deg", "margin"]]
+    assert (m0 >= MARGIN_2D_OVER_INPUT_DB).all()
+    # and the 1-D design improves on the input on average at both elevations
+    for _, part in s.groupby("theta_int_deg"):
+        assert (part.rlsfi_1d_db - part.input_db).mean() > 0.3
+
+
+def test_quick_run_scene_table(quick):
+    res, _ = quick
+    df = res.scenes
+    assert len(df) == 84
+    assert list(df.columns[:3]) == ["theta_int_deg", "target_azimuth_deg", "interferer_azimuth_deg"]
+    for c in ("input_db", "rlsfi_1d_db", "rlsfi_2d_db", "input_si_sdr_db",
+              "rlsfi_1d_si_sdr_db", "rlsfi_2d_si_sdr_db"):
+        assert np.isfinite(df[c]).all()
+    # physical bounds: fwSegSNR is clamped to [-10, 35] per frame; equal power at the
+    # source and (almost) equal distances put the input SI-SDR near 0 dB.
+    assert df[["input_db", "rlsfi_1d_db", "rlsfi_2d_db"]].stack().between(-10, 35).all()
+    assert df.input_si_sdr_db.abs().max() < 6
+    assert res.info["n_designs"] == 14 and res.info["n_positions"] == 19
+    assert res.info["ref_mic"] == 0
+
+
+def test_fwsegsnr_csv_columns_exact(quick):
+    _, out = quick
+    got = pd.read_csv(out / "fwsegsnr.csv")
+    assert list(got.columns) == FWSEGSNR_COLUMNS
+    assert len(got) == 14
+    for name in ("fwsegsnr.md", "fwsegsnr.png", "design_wng_di.png", "design_wng_di.csv",
+                 "results.csv", "results.parquet", "paper_comparison.md"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    assert len(pd.read_parquet(out / "results.parquet")) == 84
+    d = pd.read_csv(out / "design_wng_di.csv")
+    assert d.freq_hz.min() >= 300 and d.freq_hz.max() <= 5000
+    assert {"di_1d_db", "wng_1d_db", "di_2d_db", "wng_2d_db"} <= set(d.columns)
+    text = (out / "paper_comparison.md").read_text()
+    assert "reproduced" in text and "13.2" in text          # the study's values are there
+
+
+def test_golden_table(quick):
+    """The quick run's fwsegsnr.csv against tests/golden (catches silent changes).
+
+    How the golden values were first checked by other means (they are not just
+    "whatever the code printed"):
+
+    * the linear shortcut equals the naive 12-channel computation and the mixture of
+      ``sim.mix`` (the two tests above), so the numbers are those of the plain
+      definition of the experiment;
+    * the study's relations hold on them: 2-D > 1-D > input at every row (margins
+      above), the 1-D gain shrinks at theta_int = 73.3 deg (-0.65 dB) while the 2-D
+      gain hardly changes (-0.10 dB);
+    * physical bounds: every value within fwSegSNR's [-10, 35] dB; the input SI-SDR
+      lies within +-2.3 dB of 0 dB as it must for equal-power sources at 1.0 m and
+      1.0/1.044 m; the input fwSegSNR (6.7..7.8 dB) sits in the range the study
+      reports at its input (5.0..8.1 dB); the spread over interferer azimuths is
+      small at the input (std <= 0.2 dB) and larger for the 2-D output, whose
+      rejection depends on where the interferer falls in the sidelobes.
+
+    Regenerate (after a deliberate change, and re-check the above) with
+    ``HEADROOM_UPDATE_GOLDEN=1 python -m pytest tests/test_experiment.py -k golden``.
+    """
+    _, out = quick
+    got = pd.read_csv(out / "fwsegsnr.csv")
+    if os.environ.get("HEADROOM_UPDATE_GOLDEN"):
+        GOLDEN.parent.mkdir(parents=True, exist_ok=True)
+        got.to_csv(GOLDEN, index=False, float_format="%.4f")
+    want = pd.read_csv(GOLDEN)
+    assert list(got.columns) == list(want.columns)
+    np.testing.assert_allclose(got.to_numpy(), want.to_numpy(), atol=GOLDEN_ATOL_DB, rtol=0)
+
+
+def test_cached_rerun_is_identical_and_serial_equals_parallel(quick, tmp_path):
+    """A second run hits the cache for designs and RIRs and gives identical numbers;
+    one worker gives the same numbers as two (subset of the grid, 3 s of speech)."""
+    res, _ = quick
+    sc = load_scenario(SCENARIO)
+    cache_dir = Path(res.info["cache"]["dir"])
+    keep = lambda s: s.target_azimuth_deg == 60 and s.interferer_azimuth_deg in (45, 75)
+    a = run_study(sc, quick=True, progress=False, cache=Cache(cache_dir), workers=2,
+                  scene_filter=keep, duration_s=3.0)
+    b = run_study(sc, quick=True, progress=False, cache=Cache(cache_dir), workers=1,
+                  scene_filter=keep, duration_s=3.0)
+    assert a.info["cache"]["misses"] == 0 and b.info["cache"]["misses"] == 0
+    pd.testing.assert_frame_equal(a.scenes, b.scenes, check_exact=True)
+
+
+# ------------------------------------------------------------------------ KEMAR
+@pytest.mark.skipif(not KEMAR_SOFA.is_file(),
+                    reason=f"measured KEMAR HRTFs not available ({KEMAR_SOFA} missing: the "
+                           "shared data folder ../shared is not checked out next to the repo)")
+def test_kemar_scenario_end_to_end(tmp_path):
+    sc = load_scenario(KEMAR_SCENARIO)
+    keep = lambda s: s.target_azimuth_deg in (30, 90) and s.interferer_azimuth_deg == 75
+    with warnings.catch_warnings():             # image sources / tail below -40 deg elevation
+        warnings.simplefilter("ignore", UserWarning)
+        res = run_study(sc, quick=True, out_dir=tmp_path, progress=False,
+                        cache=Cache(tmp_path / "cache"), scene_filter=keep, duration_s=3.0)
+    assert res.info["n_mics"] == 2 and len(res.scenes) == 4
+    df = res.scenes
+    assert np.isfinite(df[["input_db", "rlsfi_1d_db", "rlsfi_2d_db"]].to_numpy()).all()
+    assert (tmp_path / "fwsegsnr.csv").is_file()
+    # design grids restricted to the measured directions
+    for d in res.designs.values():
+        assert d.fir.shape == (2, 1024)
+        # the horizontal ring is measured; the sphere grid loses its bottom cap
+        assert d.n_grid == 72 if d.dim == "1d" else 1500 < d.n_grid < 2522
+
+
+# ------------------------------------------------------------------------ CLI
+def test_cli_bad_scenario_exits_2_before_work(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(SCENARIO.read_text().replace("t60_s: 0.4", "t60_s: -1"))
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "sim.run", str(bad), "--out", str(out),
+                        "--no-progress", "--cache", str(tmp_path / "c")],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stderr
+    assert "t60" in p.stderr and "Traceback" not in p.stderr
+    assert not out.exists() and not (tmp_path / "c").exists()
+
+
+def test_fast_di_equals_beamforming_measures(small_setup):
+    """The designs' DI (diffuse-field matrix) == beamforming.measures.directivity_index."""
+    from beamforming.measures import directivity_index, white_noise_gain
+
+    sc, head, room, scene, design = small_setup
+    k = np.arange(1, design.freqs_hz.size, 37)
+    f = design.freqs_hz[k]
+    want = directivity_index(design.weights[k], head, f, design.look)
+    np.testing.assert_allclose(design.di_db[k], want, atol=1e-9)
+    np.testing.assert_allclose(design.wng_db[k],
+                               white_noise_gain(design.weights[k], head, f, design.look),
+                               atol=1e-9)
+    assert np.all(design.wng_db[1:] >= -20.0 - 1e-6)       # the WNG constraint holds
+
+
+def test_cached_design_equals_beamforming_design_beamformer(small_setup, tmp_path):
+    """For a head without coverage limits the experiment's design is exactly
+    beamforming.design_beamformer (same grid, desired response, frequencies, FIR)."""
+    from beamforming import design_beamformer
+    from sim.geometry import Directions
+
+    sc, head, room, scene, _ = small_setup
+    look = Directions.from_degrees([120.0], [90.0])
+    mine = design_beamformer_cached(head, look, "1d", fs=sc.fs, cache=Cache(tmp_path))
+    des, fir = design_beamformer(head, look, "1d", wng_db=-20.0, beamwidth_deg=20.0,
+                                 fs=sc.fs, length=1024)
+    np.testing.assert_allclose(mine.weights, des.weights, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(mine.fir, fir, rtol=0, atol=1e-12)
