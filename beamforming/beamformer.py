@@ -17,20 +17,47 @@ from sim.geometry import DEFAULT_FS, Directions, ring_grid, sphere_grid
 __all__ = ["design_beamformer", "design_grid", "fir_measures"]
 
 
-def design_grid(dim: str) -> Directions:
-    """The design grid: ``ring_grid(90)`` (the head's horizontal plane, theta = 90 deg,
-    72 directions) for ``"1d"``, ``sphere_grid(5)`` (2522 directions) for ``"2d"``."""
+def design_grid(dim: str, head=None, step_deg: float = 5.0,
+                plane_theta_deg: float = 90.0) -> Directions:
+    """The design directions of a 1-D or 2-D RLSFI design.
+
+    Parameters
+    ----------
+    dim : {"1d", "2d"}
+        ``"1d"``: ``ring_grid(plane_theta_deg, step_deg)`` (by default the head's
+        horizontal plane, theta = 90 deg: 72 directions); ``"2d"``:
+        ``sphere_grid(step_deg)`` (2522 directions for 5 deg).
+    head : HeadModel, optional
+        If the model has a ``covered(directions) -> bool mask`` method (measured HRTFs,
+        :class:`sim.head.SofaHead`), the grid is limited to the directions it covers.
+    step_deg, plane_theta_deg : float
+        Grid step and the polar angle of the 1-D design plane, degrees.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``dim``, or when the head covers none of the grid.
+    """
     if dim == "1d":
-        return ring_grid(90.0)
-    if dim == "2d":
-        return sphere_grid(5.0)
-    raise ValueError(f"dim must be '1d' or '2d', got {dim!r}")
+        grid = ring_grid(plane_theta_deg, step_deg)
+    elif dim == "2d":
+        grid = sphere_grid(step_deg)
+    else:
+        raise ValueError(f"dim must be '1d' or '2d', got {dim!r}")
+    covered = getattr(head, "covered", None)
+    if callable(covered):
+        mask = np.asarray(covered(grid), bool)
+        if not mask.any():
+            raise ValueError(f"the head model covers no direction of the {dim} design grid")
+        grid = grid[mask]
+    return grid
 
 
 def design_beamformer(head, look: Directions, dim: str = "2d", wng_db: float = -20.0,
                       beamwidth_deg: float = 20.0, fs: float = DEFAULT_FS,
                       length: int = 1024, solver: str = "fast", G=None,
-                      window=None) -> tuple[RLSFIDesign, np.ndarray]:
+                      window=None, grid: Directions | None = None,
+                      infeasible: str = "error") -> tuple[RLSFIDesign, np.ndarray]:
     """RLSFI design at the FIR frequencies and its FIR filters.
 
     Parameters
@@ -40,7 +67,8 @@ def design_beamformer(head, look: Directions, dim: str = "2d", wng_db: float = -
         Look direction (length 1).
     dim : {"2d", "1d"}
         ``"2d"``: design over ``sphere_grid(5)``; ``"1d"``: over ``ring_grid(90)``,
-        the horizontal plane of the head (theta = 90 deg).
+        the horizontal plane of the head (theta = 90 deg); both limited to the
+        directions a measured head covers (:func:`design_grid`).
     wng_db : float
         WNG lower bound, dB.
     beamwidth_deg : float
@@ -54,6 +82,10 @@ def design_beamformer(head, look: Directions, dim: str = "2d", wng_db: float = -
         Precomputed transfers of the design grid at those frequencies.
     window : optional
         FIR window (see :func:`beamforming.fir.fir_filters`).
+    grid : Directions, optional
+        Design directions instead of :func:`design_grid` ``(dim, head)``.
+    infeasible : {"error", "max_wng"}
+        See :func:`beamforming.design_rlsfi`.
 
     Returns
     -------
@@ -61,10 +93,11 @@ def design_beamformer(head, look: Directions, dim: str = "2d", wng_db: float = -
     fir : ndarray, float, shape (N, L)
         Causal FIR filters with a modelling delay of L/2 samples.
     """
-    grid = design_grid(dim)
+    grid = design_grid(dim, head) if grid is None else grid
     freqs = fir_freqs(length, fs)
     b = desired_response(grid, look, beamwidth_deg)
-    des = design_rlsfi(head, freqs, grid, b, look, wng_db, solver=solver, G=G)
+    des = design_rlsfi(head, freqs, grid, b, look, wng_db, solver=solver, G=G,
+                       infeasible=infeasible)
     return des, fir_filters(des.weights, fs, length, window=window)
 
 

@@ -91,6 +91,10 @@ class RLSFIDesign:
         (``(A + mu I) w = c + nu a``); 0 where inactive. NaN for the cvxpy solver.
     design_time_s : float
         Wall-clock seconds spent in the solver (excluding the transfer functions).
+    wng_feasible : ndarray of bool, shape (F,), optional
+        False where the WNG bound exceeds the achievable maximum ``||d||^2`` and the
+        design fell back to the maximum-WNG (delay-and-sum) weights
+        (``infeasible="max_wng"``); None means feasible everywhere.
     """
 
     weights: np.ndarray
@@ -103,6 +107,7 @@ class RLSFIDesign:
     look: Directions
     mu: np.ndarray | None = None
     design_time_s: float = float("nan")
+    wng_feasible: np.ndarray | None = None
 
     @property
     def n_mics(self) -> int:
@@ -167,8 +172,12 @@ def _check_inputs(G, b, d, freqs):
     return G, b, d
 
 
-def _check_wng(d, wng_db, freqs, G=None):
-    """Return gamma and ||d||^2 (F,), raising for a zero look transfer or gamma > ||d||^2."""
+def _check_wng(d, wng_db, freqs, G=None, infeasible="error"):
+    """Return gamma, ||d||^2 (F,) and the mask of frequencies where gamma > ||d||^2.
+
+    Raises for a zero look transfer, and for gamma > ||d||^2 unless ``infeasible`` is
+    ``"max_wng"``.
+    """
     if not np.isfinite(wng_db):
         raise ValueError(f"wng_db must be finite, got {wng_db}")
     gamma = 10.0 ** (float(wng_db) / 10.0)
@@ -183,15 +192,16 @@ def _check_wng(d, wng_db, freqs, G=None):
             f"the look direction's transfer vector is (numerically) zero at "
             f"{freqs[i]:g} Hz (||d||^2 = {dd[i]:.3g}); no distortionless beamformer exists")
     over = gamma > dd * (1 + 1e-9)
-    if np.any(over):
+    if np.any(over) and infeasible == "error":
         i = int(np.argmin(np.where(over, dd, np.inf)))
         raise ValueError(
             f"WNG bound {wng_db:g} dB exceeds the largest achievable WNG "
             f"10 log10 ||d||^2 = {10 * np.log10(dd[i]):.4f} dB at {freqs[i]:g} Hz "
             f"(delay-and-sum; {10 * np.log10(dd.min()):.4f} dB is the limit over all "
             f"{freqs.size} frequencies, for a free-field array it is 10 log10 N = "
-            f"{10 * np.log10(d.shape[1]):.4f} dB)")
-    return gamma, dd
+            f"{10 * np.log10(d.shape[1]):.4f} dB); pass infeasible='max_wng' to use "
+            f"the maximum-WNG (delay-and-sum) weights at such frequencies")
+    return gamma, dd, over
 
 
 def _wng_db(w, d):
@@ -397,7 +407,7 @@ def solve_rlsfi_cvxpy(G, b, d, gamma, tol=1e-10, verbose=False):
 # ---------------------------------------------------------------------------------
 # Public API
 # ---------------------------------------------------------------------------------
-def solve_rlsfi(G, b, d, wng_db=-20.0, solver="fast", freqs_hz=None):
+def solve_rlsfi(G, b, d, wng_db=-20.0, solver="fast", freqs_hz=None, infeasible="error"):
     """RLSFI weights from precomputed matrices (no head model needed).
 
     Parameters
@@ -413,42 +423,65 @@ def solve_rlsfi(G, b, d, wng_db=-20.0, solver="fast", freqs_hz=None):
     solver : {"fast", "cvxpy"}
     freqs_hz : array_like, shape (F,), optional
         Only used in error messages (defaults to the frequency index).
+    infeasible : {"error", "max_wng"}
+        What to do where the bound exceeds the largest achievable WNG ``||d||^2``
+        (e.g. towards DC on measured HRTFs, whose transfer vanishes there):
+        ``"error"`` raises; ``"max_wng"`` uses there the limit of the shrinking
+        feasible set, the maximum-WNG weights ``conj(d) / ||d||^2``.
 
     Returns
     -------
     w : ndarray, complex, shape (F, N)
     info : dict
-        ``mu``, ``wng_active``, ``wng_db``, ``objective``, ``time_s`` and ``status``
-        (cvxpy statuses per frequency, None for the fast solver).
+        ``mu``, ``wng_active``, ``wng_db``, ``objective``, ``time_s``, ``status``
+        (cvxpy statuses per frequency, None for the fast solver) and ``feasible``
+        (F,) bool.
     """
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; choose one of {SOLVERS}")
+    if infeasible not in ("error", "max_wng"):
+        raise ValueError(f"infeasible must be 'error' or 'max_wng', got {infeasible!r}")
     G = np.asarray(G)
     freqs = (np.arange(G.shape[0], dtype=float) if freqs_hz is None
              else check_freqs(freqs_hz))
     G, b, d = _check_inputs(G, b, d, freqs)
-    gamma, dd = _check_wng(d, wng_db, freqs, G)
+    gamma, dd, over = _check_wng(d, wng_db, freqs, G, infeasible)
+    ok = ~over
+    F, N = d.shape
     t0 = time.perf_counter()
+    # Frequencies with an unreachable bound get the maximum-WNG weights; the solvers
+    # see only the feasible ones.
+    w = d.conj() / dd[:, None]
+    mu = np.full(F, np.inf if solver == "fast" else np.nan)
+    active = np.where(over, True, False) if solver == "fast" else None
+    objective = np.zeros(F)
     status = None
-    if solver == "fast":
-        w, mu, active, objective = solve_rlsfi_fast(G, b, d, gamma)
-    else:
-        w, status = solve_rlsfi_cvxpy(G, b, d, gamma)
-        mu = np.full(G.shape[0], np.nan)
-        active = None
+    if ok.any():
+        if solver == "fast":
+            w[ok], mu[ok], act, objective[ok] = solve_rlsfi_fast(G[ok], b, d[ok], gamma)
+            active[ok] = act
+        else:
+            w[ok], st = solve_rlsfi_cvxpy(G[ok], b, d[ok], gamma)
+            status = [None] * F
+            for i, si in zip(np.flatnonzero(ok), st):
+                status[i] = si
+    if over.any():
+        objective[over] = _objective(G[over], w[over], b)
+    if solver != "fast":
         objective = _objective(G, w, b)
     elapsed = time.perf_counter() - t0
     if not np.all(np.isfinite(w)):
         raise ValueError("the design produced non-finite weights; G must be finite")
     wng = _wng_db(w, d)
     if active is None:
-        active = np.abs(wng - wng_db) <= 1e-6
+        active = (np.abs(wng - wng_db) <= 1e-6) | over
     return w, dict(mu=mu, wng_active=active, wng_db=wng, objective=objective,
-                   time_s=elapsed, status=status)
+                   time_s=elapsed, status=status, feasible=ok)
 
 
 def design_rlsfi(head, freqs_hz, directions: Directions, desired, look: Directions,
-                 wng_db: float = -20.0, solver: str = "fast", G=None) -> RLSFIDesign:
+                 wng_db: float = -20.0, solver: str = "fast", G=None,
+                 infeasible: str = "error") -> RLSFIDesign:
     """Design an RLSFI beamformer for a head model.
 
     Parameters
@@ -471,6 +504,10 @@ def design_rlsfi(head, freqs_hz, directions: Directions, desired, look: Directio
         ``"cvxpy"``: the reference, one Clarabel problem per frequency.
     G : ndarray, complex, shape (F, M, N), optional
         Precomputed ``head.transfer(freqs_hz, directions)``.
+    infeasible : {"error", "max_wng"}
+        Where the bound is above the achievable maximum: raise (default), or use the
+        maximum-WNG weights there (see :func:`solve_rlsfi`; flagged in
+        ``RLSFIDesign.wng_feasible``).
 
     Returns
     -------
@@ -499,10 +536,11 @@ def design_rlsfi(head, freqs_hz, directions: Directions, desired, look: Directio
     d = np.asarray(head.transfer(freqs, look))[:, 0, :]
     if d.shape[1] != G.shape[2]:
         raise ValueError(f"G has {G.shape[2]} microphones but the head has {d.shape[1]}")
-    w, info = solve_rlsfi(G, desired, d, wng_db, solver, freqs)
+    w, info = solve_rlsfi(G, desired, d, wng_db, solver, freqs, infeasible)
 
     return RLSFIDesign(weights=w, freqs_hz=freqs, wng_db=info["wng_db"],
                        wng_active=np.asarray(info["wng_active"], bool),
                        objective=info["objective"], solver=solver,
                        wng_bound_db=float(wng_db), look=look, mu=info["mu"],
-                       design_time_s=info["time_s"])
+                       design_time_s=info["time_s"],
+                       wng_feasible=None if info["feasible"].all() else info["feasible"])

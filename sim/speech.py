@@ -23,7 +23,6 @@ import glob
 import math
 import os
 from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -51,18 +50,15 @@ _BUILTIN_PREFIX = "builtin:"
 def builtin_root() -> Path:
     """Folder of the built-in speech data, ``sim/data/speech``.
 
-    Located with :mod:`importlib.resources`, so it also works from an installed
-    package (the data are declared as package data in ``pyproject.toml``).
+    The data are package data (declared in ``pyproject.toml``) installed beside this
+    module, so the folder is found relative to it; this works the same from a source
+    checkout, an editable install and a regular install.
 
     Returns
     -------
     pathlib.Path
         The folder (it may be missing in a broken installation).
     """
-    root = resources.files("sim").joinpath("data", "speech")
-    if isinstance(root, Path):
-        return root
-    # zip or other non-file-system loader: fall back to the module's location
     return Path(__file__).resolve().parent / "data" / "speech"
 
 

@@ -166,3 +166,19 @@ def test_fir_measures_match_ideal_at_design_bins(head, full):
     np.testing.assert_allclose(fm["wng_db"], d2.wng_db[k], atol=1e-6)
     di = directivity_index(d2.weights[k], head, f[k], LOOK, transfer=Gs[k])
     np.testing.assert_allclose(fm["di_db"], di, atol=1e-6)
+
+
+def test_design_grid_limited_to_a_measured_head_coverage():
+    """A head model with covered() (measured HRTFs) restricts both design grids."""
+    from beamforming.beamformer import design_grid
+
+    class UpperHemisphereHead:
+        def covered(self, directions):
+            return directions.theta <= np.deg2rad(130.0)
+
+    g2 = design_grid("2d", UpperHemisphereHead())
+    assert g2.n < 2522 and np.all(g2.theta_deg <= 130.0 + 1e-9)
+    assert design_grid("1d", UpperHemisphereHead()).n == 72
+    assert design_grid("2d").n == 2522
+    with pytest.raises(ValueError, match="covers no direction"):
+        design_grid("1d", type("Low", (), {"covered": lambda self, d: d.theta > 3.0})())

@@ -146,6 +146,31 @@ def test_wng_above_maximum_raises():
         design_rlsfi(head, [500.0], grid, desired_response(grid, LOOK), LOOK, wng_db=6.1)
 
 
+def test_infeasible_max_wng_falls_back_to_delay_and_sum(head):
+    """Where the bound exceeds ||d||^2 the feasible set is empty; its limit as the bound
+    falls to ||d||^2 is the single point conj(d)/||d||^2 (Cauchy-Schwarz), which
+    infeasible='max_wng' returns there, while the feasible frequencies are solved as
+    usual (the same weights as a design on those frequencies alone)."""
+    grid = sphere_grid(15.0)
+    f = np.array([300.0, 1000.0, 3000.0])
+    b = desired_response(grid, LOOK)
+    d = head.transfer(f, LOOK)[:, 0, :]
+    dd_db = 10 * np.log10(np.sum(np.abs(d) ** 2, axis=1))
+    bound = float(np.mean(np.sort(dd_db)[:2]))    # above the 1st limit, below the 2nd
+    over = dd_db < bound
+    assert over.any() and not over.all()
+    with pytest.raises(ValueError, match="max_wng"):
+        design_rlsfi(head, f, grid, b, LOOK, wng_db=bound)
+    des = design_rlsfi(head, f, grid, b, LOOK, wng_db=bound, infeasible="max_wng")
+    np.testing.assert_allclose(des.weights[over], np.conj(d[over]) /
+                               np.sum(np.abs(d[over]) ** 2, axis=1)[:, None], atol=1e-12)
+    np.testing.assert_array_equal(des.wng_feasible, ~over)
+    alone = design_rlsfi(head, f[~over], grid, b, LOOK, wng_db=bound)
+    np.testing.assert_allclose(des.weights[~over], alone.weights, atol=1e-12)
+    assert np.all(des.wng_db[~over] >= bound - 1e-9)
+    np.testing.assert_allclose(np.sum(d * des.weights, axis=1), 1.0, atol=1e-12)
+
+
 def test_bad_inputs_raise(head):
     grid = sphere_grid(30.0)
     b = desired_response(grid, LOOK)
