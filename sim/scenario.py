@@ -26,11 +26,11 @@ import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import UnionType
-from typing import Any, Literal, Union, get_args, get_origin
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import numpy as np
 import yaml
-from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, ValidationError,
                       ValidationInfo, field_validator, model_validator)
 
 from sim.geometry import SPEED_OF_SOUND, Directions, rotation_matrix
@@ -38,6 +38,7 @@ from sim.geometry import SPEED_OF_SOUND, Directions, rotation_matrix
 __all__ = [
     "ScenarioError", "Scenario", "RoomConfig", "HeadConfig", "MismatchConfig",
     "SourceConfig", "SpeechConfig", "StudyConfig", "BeamformerConfig",
+    "Distribution", "MonteCarloConfig", "MCTargetConfig", "MCInterferersConfig", "MCRoomConfig",
     "SceneSource", "SceneSpec", "load_scenario", "parse_scenario", "derive_seed",
     "WALLS", "OCTAVE_BANDS_HZ", "SOURCE_WALL_MARGIN_M", "CLEARANCE_M", "MIN_ABSORPTION", "DEFAULT_HEAD_RADIUS_M",
 ]
@@ -746,6 +747,313 @@ class BeamformerConfig(_Section):
         return v
 
 
+# --------------------------------------------------------------------------- Monte-Carlo
+class Distribution(_Section):
+    """A random parameter of the ``montecarlo`` section: exactly one of
+
+    * ``uniform: [low, high]`` -- continuous uniform on [low, high) (low <= high);
+    * ``choice: [v1, v2, ...]`` -- one of the values, equally likely;
+    * ``integers: [low, high]`` -- a uniform integer in low..high, both included.
+
+    A plain number instead of a mapping is a fixed value.
+    """
+
+    uniform: list[float] | None = None
+    choice: list[float] | None = None
+    integers: list[int] | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        given = [k for k in ("uniform", "choice", "integers") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise _Problems([((), "give exactly one of 'uniform: [low, high]', 'choice: "
+                              f"[values]' or 'integers: [low, high]' (got {given or 'none'})")])
+        k = given[0]
+        v = getattr(self, k)
+        if any(not math.isfinite(x) for x in v):
+            raise _Problems([((k,), f"values must be finite numbers (got {_short(v)})")])
+        if k in ("uniform", "integers"):
+            if len(v) != 2:
+                raise _Problems([((k,), f"must be [low, high] (2 values), got {len(v)} values")])
+            if v[0] > v[1]:
+                raise _Problems([((k,), f"low must be <= high (got {_short(v)})")])
+        elif not v:
+            raise _Problems([((k,), "must list at least one value")])
+        return self
+
+    @property
+    def kind(self) -> str:
+        return next(k for k in ("uniform", "choice", "integers") if getattr(self, k) is not None)
+
+    @property
+    def support(self) -> tuple[float, float]:
+        """(smallest, largest) value the distribution can produce."""
+        v = getattr(self, self.kind)
+        return float(min(v)), float(max(v))
+
+    @property
+    def is_integer(self) -> bool:
+        return self.kind == "integers" or (self.kind == "choice" and all(
+            float(x).is_integer() for x in self.choice))
+
+    def sample(self, rng: np.random.Generator) -> float:
+        if self.kind == "uniform":
+            lo, hi = self.uniform
+            return float(rng.uniform(lo, hi)) if hi > lo else float(lo)
+        if self.kind == "choice":
+            return float(self.choice[int(rng.integers(len(self.choice)))])
+        lo, hi = self.integers
+        return float(rng.integers(lo, hi + 1))
+
+
+def _to_param(v):
+    """A fixed number or a :class:`Distribution` mapping (one clear error either way)."""
+    if isinstance(v, Distribution):
+        return v
+    if isinstance(v, dict):
+        try:
+            return Distribution.model_validate(v)
+        except ValidationError as exc:
+            problems = []
+            for e in exc.errors():
+                loc = tuple(e.get("loc", ()))
+                if e.get("type") == "extra_forbidden":
+                    problems.append((loc, "unknown key (allowed: uniform, choice, integers)"))
+                    continue
+                for path, msg in _translate(e):
+                    sub = tuple(loc) if e.get("type") != "value_error" else ()
+                    if e.get("type") == "value_error" and isinstance(
+                            (e.get("ctx") or {}).get("error"), _Problems):
+                        problems += [(loc + l2, m2) for l2, m2 in e["ctx"]["error"].items]
+                        break
+                    problems.append((sub, msg))
+            raise _Problems(problems) from None
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError("must be a number or a distribution ({uniform: [low, high]}, "
+                         f"{{choice: [...]}} or {{integers: [low, high]}}); got "
+                         f"{type(v).__name__} {_short(v)}")
+    return _finite(float(v))
+
+
+#: A Monte-Carlo parameter: a fixed number or a :class:`Distribution`.
+Param = Annotated[Any, BeforeValidator(_to_param)]
+
+
+def param_support(v) -> tuple[float, float]:
+    """(low, high) of a fixed value or a :class:`Distribution`."""
+    return (float(v), float(v)) if not isinstance(v, Distribution) else v.support
+
+
+def sample_param(v, rng: np.random.Generator) -> float:
+    """One draw of a fixed value (returned as is, the generator is untouched) or a
+    :class:`Distribution`."""
+    return float(v) if not isinstance(v, Distribution) else v.sample(rng)
+
+
+def _check_range(v, lo: float | None, hi: float | None, what: str, *, lo_open=False,
+                 hi_open=False, integer=False, where=()) -> list:
+    """Problems of a parameter whose every possible value must lie in [lo, hi]."""
+    a, b = param_support(v)
+    loc = where + ((v.kind,) if isinstance(v, Distribution) else ())
+    bad_lo = lo is not None and (a <= lo if lo_open else a < lo)
+    bad_hi = hi is not None and (b >= hi if hi_open else b > hi)
+    out = []
+    if bad_lo or bad_hi:
+        lb = "(" if lo_open else "["
+        rb = ")" if hi_open else "]"
+        rng = f"{lb}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{rb}"
+        out.append((loc, f"{what} must lie in {rng} (values range over {a:g}..{b:g})"))
+    if integer:
+        whole = (isinstance(v, Distribution) and v.is_integer) or (
+            not isinstance(v, Distribution) and float(v).is_integer())
+        if not whole:
+            out.append((loc, f"{what} must be a whole number (a fixed integer, 'integers: "
+                        "[low, high]' or a 'choice' of integers)"))
+    return out
+
+
+class MCTargetConfig(_Section):
+    """The target of every trial (head frame)."""
+
+    azimuth_deg: Param = 90.0
+    theta_deg: Param = 90.0
+    distance_m: Param = 1.0
+    level_db: Param = 0.0
+
+    @model_validator(mode="after")
+    def _ranges(self):
+        p = (_check_range(self.azimuth_deg, -360.0, 360.0, "azimuth", where=("azimuth_deg",))
+             + _check_range(self.theta_deg, 0.0, 180.0, "polar angle", where=("theta_deg",))
+             + _check_range(self.distance_m, 0.0, None, "distance", lo_open=True,
+                            where=("distance_m",)))
+        if p:
+            raise _Problems(p)
+        return self
+
+
+class MCInterferersConfig(_Section):
+    """The interferers of every trial: how many, and where (each drawn independently)."""
+
+    count: Param = 1.0
+    azimuth_deg: Param = Field(default_factory=lambda: Distribution(uniform=[0.0, 360.0]))
+    theta_deg: Param = 90.0
+    distance_m: Param = 1.0
+    level_db: Param = 0.0
+
+    @model_validator(mode="after")
+    def _ranges(self):
+        p = (_check_range(self.count, 0.0, 16.0, "number of interferers", integer=True,
+                          where=("count",))
+             + _check_range(self.azimuth_deg, -360.0, 360.0, "azimuth", where=("azimuth_deg",))
+             + _check_range(self.theta_deg, 0.0, 180.0, "polar angle", where=("theta_deg",))
+             + _check_range(self.distance_m, 0.0, None, "distance", lo_open=True,
+                            where=("distance_m",)))
+        if p:
+            raise _Problems(p)
+        return self
+
+    @property
+    def max_count(self) -> int:
+        return int(param_support(self.count)[1])
+
+
+class MCRoomConfig(_Section):
+    """Random shoebox rooms; unset fields keep the ``room`` / ``head`` section's value."""
+
+    dimensions_m: list[Param] | None = None
+    t60_s: Param | None = None
+    head_position_frac: list[Param] | None = None
+
+    @model_validator(mode="after")
+    def _ranges(self):
+        p = []
+        for name, lo, hi, lo_open, hi_open, what in (
+                ("dimensions_m", 0.0, None, True, False, "room dimension"),
+                ("head_position_frac", 0.0, 1.0, True, True, "head position fraction")):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            if len(v) != 3:
+                p.append(((name,), f"must list 3 values [x, y, z] (got {len(v)})"))
+                continue
+            for i, x in enumerate(v):
+                p += _check_range(x, lo, hi, what, lo_open=lo_open, hi_open=hi_open,
+                                  where=(name, i))
+        if self.t60_s is not None:
+            p += _check_range(self.t60_s, 0.0, None, "T60", lo_open=True, where=("t60_s",))
+        if p:
+            raise _Problems(p)
+        return self
+
+
+class MonteCarloConfig(_Section):
+    """Random scenes for ``python -m sim.batch`` (see ``scenarios/README.md``)."""
+
+    trials: int = Field(100, ge=1)
+    seed: int | None = Field(None, ge=0)
+    duration_s: float = Field(6.0, gt=0)
+    target: MCTargetConfig = Field(default_factory=MCTargetConfig)
+    interferers: MCInterferersConfig = Field(default_factory=MCInterferersConfig)
+    room: MCRoomConfig = Field(default_factory=MCRoomConfig)
+    look_step_deg: float | None = Field(5.0, gt=0, le=90)
+    elevated_threshold_deg: float = Field(5.0, ge=0, le=90)
+
+    @field_validator("duration_s")
+    @classmethod
+    def _fin(cls, v):
+        return _finite(v)
+
+    @field_validator("look_step_deg")
+    @classmethod
+    def _step(cls, v):
+        if v is None:
+            return v
+        n = 180.0 / v
+        if abs(n - round(n)) > 1e-9:
+            raise ValueError(f"must divide 180 deg into whole steps (got {v!r})")
+        return v
+
+
+def _montecarlo_problems(sc) -> list:
+    """Worst-case geometry / T60 checks of the montecarlo section against the room.
+
+    Conservative: every source may point along any room axis at its largest distance
+    (only the vertical reach uses the polar-angle range, when the head is upright), so
+    every trial the section can draw is valid.
+    """
+    mc = sc.montecarlo
+    base = ("montecarlo",)
+    problems = []
+    if sc.study is not None:
+        problems.append((base, "cannot be combined with a 'study' grid"))
+    if sc.sources:
+        problems.append((("sources",), "must be empty with a 'montecarlo' section (the "
+                         "trials draw their own target and interferers)"))
+    if sc.room.dimensions_m is None:
+        problems.append((("room", "dimensions_m"), "the montecarlo section needs a shoebox "
+                         "room (dimensions_m), not a mesh"))
+    if problems:
+        return problems
+    dims = mc.room.dimensions_m or sc.room.dimensions_m
+    d_lo = [param_support(x)[0] for x in dims]
+    d_hi = [param_support(x)[1] for x in dims]
+    if mc.room.head_position_frac is not None:
+        fr = [param_support(x) for x in mc.room.head_position_frac]
+    else:
+        fr = [(p / L, p / L) for p, L in zip(sc.head.position_m, sc.room.dimensions_m)]
+    r = sc.head.radius_m
+    # largest source distance and vertical reach
+    srcs = [mc.target] + ([mc.interferers] if mc.interferers.max_count > 0 else [])
+    d_max = max(param_support(s.distance_m)[1] for s in srcs)
+    for s, name in ((mc.target, "target"), (mc.interferers, "interferers")):
+        lo = param_support(s.distance_m)[0]
+        if lo <= r + CLEARANCE_M:
+            problems.append((base + (name, "distance_m"), (
+                f"a {name} distance of {lo:g} m would be inside the head (must be > head "
+                f"radius {r:g} m + {CLEARANCE_M:g} m)")))
+    upright = np.allclose(sc.head.rotation, np.eye(3))
+    if upright:
+        up = max(d * max(math.cos(math.radians(param_support(s.theta_deg)[0])), 0.0)
+                 for s in srcs for d in [param_support(s.distance_m)[1]])
+        down = max(d * max(-math.cos(math.radians(param_support(s.theta_deg)[1])), 0.0)
+                   for s in srcs for d in [param_support(s.distance_m)[1]])
+        reach = [(d_max, d_max), (d_max, d_max), (down, up)]
+    else:
+        reach = [(d_max, d_max)] * 3
+    where = (base + ("room", "dimensions_m") if mc.room.dimensions_m is not None
+             else ("room", "dimensions_m"))
+    m = SOURCE_WALL_MARGIN_M
+    for i, axis in enumerate("xyz"):
+        low_gap = fr[i][0] * d_lo[i]              # head coordinate, smallest
+        high_gap = (1.0 - fr[i][1]) * d_lo[i]     # distance to the far wall, smallest
+        need_lo = max(reach[i][0] + m, r + CLEARANCE_M)
+        need_hi = max(reach[i][1] + m, r + CLEARANCE_M)
+        if low_gap < need_lo or high_gap < need_hi:
+            problems.append((where + (i,), (
+                f"room {axis} extent {d_lo[i]:g} m (smallest) is too small: the head sits "
+                f"{low_gap:.3g} m / {high_gap:.3g} m from the walls (worst case) but sources "
+                f"reach up to {max(reach[i]):.3g} m from it along {axis} (+ {m:g} m wall "
+                "margin)")))
+    if sc.room.mode != "anechoic":
+        t60 = mc.room.t60_s if mc.room.t60_s is not None else sc.room.t60_s
+        if t60 is None:
+            problems.append((base + ("room", "t60_s"), "random rooms need a T60 (here or in "
+                             "room.t60_s); per-wall absorption is not drawn"))
+        else:
+            t_lo, t_hi = param_support(t60)
+            v_lo, s_lo, _ = _shoebox_volume_area(d_lo)
+            v_hi, s_hi, _ = _shoebox_volume_area(d_hi)
+            a_min = _SABINE * v_lo / (s_lo * t_hi)
+            a_max = _SABINE * v_hi / (s_hi * t_lo)
+            if a_min < MIN_ABSORPTION or a_max > 1.0:
+                tw = (base + ("room", "t60_s")) if mc.room.t60_s is not None else ("room", "t60_s")
+                problems.append((tw, (
+                    f"T60 {t_lo:g}..{t_hi:g} s is not reachable in every drawn room: Sabine "
+                    f"needs mean absorption {a_min:.3g}..{a_max:.3g} (must lie in "
+                    f"[{MIN_ABSORPTION:g}, 1])")))
+    return problems
+
+
 class Scenario(_Section):
     """A complete scenario; see ``scenarios/README.md`` for every field."""
 
@@ -757,6 +1065,7 @@ class Scenario(_Section):
     sources: list[SourceConfig] = Field(default_factory=list)
     speech: SpeechConfig = Field(default_factory=SpeechConfig)
     study: StudyConfig | None = None
+    montecarlo: MonteCarloConfig | None = None
     beamformer: BeamformerConfig = Field(default_factory=BeamformerConfig)
     metrics: list[Literal["fwsegsnr", "si_sdr", "pesq", "stoi"]] = Field(
         default_factory=lambda: ["fwsegsnr", "si_sdr"])
@@ -779,7 +1088,9 @@ class Scenario(_Section):
         if self.study is not None and self.sources:
             problems.append((("sources",), "must be empty when a 'study' grid is given "
                              "(the study places one target and one interferer per scene)"))
-        if self.study is None:
+        if self.montecarlo is not None:
+            problems += _montecarlo_problems(self)
+        elif self.study is None:
             if not self.sources:
                 problems.append((("sources",), "list at least one source (or give a 'study')"))
             elif not any(s.role == "target" for s in self.sources):
@@ -836,11 +1147,10 @@ class Scenario(_Section):
                         problems.append(item)
         # --- speech ----------------------------------------------------------
         specs: dict[str, list[tuple]] = {}
-        if self.study is not None or any(s.speech is None and s.role == "target"
-                                         for s in self.sources):
+        drawn = self.study is not None or self.montecarlo is not None
+        if drawn or any(s.speech is None and s.role == "target" for s in self.sources):
             specs.setdefault(self.speech.target, []).append(("speech", "target"))
-        if self.study is not None or any(s.speech is None and s.role == "interferer"
-                                         for s in self.sources):
+        if drawn or any(s.speech is None and s.role == "interferer" for s in self.sources):
             specs.setdefault(self.speech.interferer, []).append(("speech", "interferer"))
         for i, s in enumerate(self.sources):
             if s.speech is not None:
@@ -861,6 +1171,8 @@ class Scenario(_Section):
 
     @property
     def n_scenes(self) -> int:
+        if self.montecarlo is not None:
+            return 0                        # see montecarlo.trials / sim.batch
         return self.study.n_scenes if self.study is not None else 1
 
     def scenes(self) -> list["SceneSpec"]:
@@ -876,6 +1188,8 @@ class Scenario(_Section):
         return scenes[index]
 
     def _expand(self) -> list["SceneSpec"]:
+        if self.montecarlo is not None:     # trials are drawn by sim.batch, not expanded
+            return []
         head = np.asarray(self.head.position_m, dtype=float)
         rot = self.head.rotation
         if self.study is None:
