@@ -60,10 +60,32 @@ import warnings
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 import pandas as pd
+from scipy.stats import t as student
+
+from sim.cache import Cache
+from sim.experiment import (
+    TransferMemo,
+    apply_mismatch,
+    channel_name,
+    design_beamformer_cached,
+    evaluate_scene,
+    position_key,
+    source_rirs,
+)
+from sim.geometry import Directions
+from sim.scenario import (
+    ScenarioError,
+    derive_seed,
+    load_scenario,
+    parse_scenario,
+    sample_param,
+)
+from sim.scene import build_head, build_room
+from sim.speech import speech_signal
 
 __all__ = [
     "BatchResult", "ResultStore", "trial_params", "trial_scenario", "design_task",
@@ -117,7 +139,6 @@ def trial_params(scenario, i: int) -> dict:
     ``n_interferers``, ``max_elevation_deg`` (largest ``|theta - 90|`` of an
     interferer) and ``elevated`` (it exceeds ``elevated_threshold_deg``).
     """
-    from sim.scenario import param_support, sample_param
 
     mc = _mc(scenario)
     seed = mc_seed(scenario)
@@ -155,7 +176,6 @@ def trial_params(scenario, i: int) -> dict:
             "distance_m": draw(f"interferers[{k}].distance_m", it.distance_m),
             "level_db": draw(f"interferers[{k}].level_db", it.level_db)})
     max_el = max((abs(x["theta_deg"] - 90.0) for x in interferers), default=0.0)
-    from sim.scenario import derive_seed
 
     return {"trial": i, "seed": derive_seed(seed, "trial", i), "room_dimensions_m": dims,
             "t60_s": t60, "head_position_m": head, "target": target,
@@ -172,7 +192,6 @@ def trial_scenario(scenario, params: dict):
     check of :mod:`sim.scenario` (head and sources inside the room, T60 reachable ...)
     runs again on it.
     """
-    from sim.scenario import parse_scenario
 
     d = scenario.model_dump(mode="python")
     d.pop("montecarlo", None)
@@ -217,7 +236,6 @@ _STATE: dict = {}
 
 
 def _cache(cache_dir):
-    from sim.cache import Cache
 
     key = ("cache", None if cache_dir is None else str(cache_dir))
     if key not in _STATE:
@@ -226,7 +244,6 @@ def _cache(cache_dir):
 
 
 def _head(scenario):
-    from sim.scene import build_head
 
     key = ("head", scenario.head.model_dump_json(), int(scenario.fs))
     if key not in _STATE:
@@ -235,11 +252,10 @@ def _head(scenario):
 
 
 def _transfer_memo(head, cache):
-    from sim.experiment import _TransferMemo
 
     key = ("G", id(head), id(cache))
     if key not in _STATE:
-        _STATE[key] = _TransferMemo(head, cache)
+        _STATE[key] = TransferMemo(head, cache)
     return _STATE[key]
 
 
@@ -254,8 +270,6 @@ def _where() -> str:
 
 def design_task(scenario, look_deg: Sequence[float], dim: str, cache_dir=None) -> dict:
     """One beamformer design (from the cache when possible): ``{"fir", "recomputed", ...}``."""
-    from sim.experiment import design_beamformer_cached
-    from sim.geometry import Directions
 
     t0 = time.perf_counter()
     head = _head(scenario)
@@ -279,11 +293,6 @@ def trial_task(scenario, i: int, designs: dict, cache_dir=None, cache_rirs: bool
     Returns ``{"trial", "params", "metrics", "info"}`` (plain JSON types except floats
     that may be +-inf).
     """
-    from sim.cache import Cache
-    from sim.experiment import apply_mismatch, channel_name, evaluate_scene, position_key, source_rirs
-    from sim.scenario import derive_seed
-    from sim.scene import build_room
-    from sim.speech import speech_signal
 
     t0 = time.perf_counter()
     p = trial_params(scenario, i)
@@ -490,11 +499,9 @@ def run_batch(scenario, out_dir, *, trials: int | None = None, scheduler: str | 
     only : iterable of int, optional
         Restrict the run to these trial indices (within ``range(trials)``).
     """
-    from sim.experiment import channel_name  # noqa: F401  (import check before work)
 
     t_start = time.perf_counter()
     if isinstance(scenario, (str, os.PathLike)):
-        from sim.scenario import load_scenario
 
         scenario = load_scenario(scenario)
     mc = _mc(scenario)
@@ -690,7 +697,6 @@ def _gain_columns(df) -> list[tuple[str, str, str]]:
 
 
 def _ci(x: np.ndarray) -> tuple[float, float, float, float]:
-    from scipy.stats import t as student
 
     x = np.asarray(x, float)
     x = x[np.isfinite(x)]
@@ -842,7 +848,6 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from sim.scenario import ScenarioError, load_scenario
 
     args = _parser().parse_args(argv)
     try:

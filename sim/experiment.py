@@ -57,10 +57,21 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy.signal import oaconvolve
+from scipy.fft import next_fast_len
+from scipy.signal import hilbert, oaconvolve
 
-from sim.cache import Cache, code_fingerprint
-from sim.geometry import Directions, ring_grid, sphere_grid
+from beamforming.beamformer import design_beamformer, design_grid
+from beamforming.fir import fir_freqs
+from beamforming.measures import white_noise_gain
+from beamforming.rlsfi import gram
+from sim.cache import Cache, code_fingerprint, key_of
+from sim.geometry import Directions, sphere_grid
+from sim.metrics import FwSegSnrReference, pesq_wb, stoi
+from sim.mix import mismatch_gains
+from sim.report import summary_table, write_report
+from sim.scenario import derive_seed, load_scenario
+from sim.scene import build_head, build_room, speech_seed
+from sim.speech import speech_signal
 
 __all__ = [
     "DIMS",
@@ -151,7 +162,6 @@ def effective_response(rir: np.ndarray, fir: np.ndarray) -> np.ndarray:
 
 
 def _next_fast_len(n: int) -> int:
-    from scipy.fft import next_fast_len
 
     return next_fast_len(int(n), real=True)
 
@@ -192,7 +202,6 @@ class TargetScorer:
     """
 
     def __init__(self, reference: np.ndarray, fs: float, metrics: Sequence[str] = DEFAULT_METRICS):
-        from sim.metrics import FwSegSnrReference
 
         self.reference = np.asarray(reference, dtype=float)
         self.fs = float(fs)
@@ -226,7 +235,6 @@ class TargetScorer:
 
     def score(self, processed: np.ndarray) -> dict[str, float]:
         """``{metric: value}`` for one processed signal (same length as the reference)."""
-        from sim import metrics as M
 
         out = {}
         for m in self.metrics:
@@ -235,9 +243,9 @@ class TargetScorer:
             elif m == "si_sdr":
                 out[m] = self.si_sdr(processed)
             elif m == "pesq":
-                out[m] = M.pesq_wb(self.reference, processed, self.fs)
+                out[m] = pesq_wb(self.reference, processed, self.fs)
             elif m == "stoi":
-                out[m] = M.stoi(self.reference, processed, self.fs)
+                out[m] = stoi(self.reference, processed, self.fs)
         return out
 
 
@@ -285,32 +293,13 @@ class DesignResult:
         return float(self.look.azimuth_deg[0]), float(self.look.theta_deg[0])
 
 
-def design_grid(head, dim: str, step_deg: float = 5.0, plane_theta_deg: float = 90.0) -> Directions:
-    """Design directions: a ring at ``plane_theta_deg`` (1-D) or ``sphere_grid`` (2-D),
-    restricted to ``head.covered`` where the head model has it (measured HRTFs)."""
-    if dim == "1d":
-        grid = ring_grid(plane_theta_deg, step_deg)
-    elif dim == "2d":
-        grid = sphere_grid(step_deg)
-    else:
-        raise ValueError(f"dim must be '1d' or '2d', got {dim!r}")
-    covered = getattr(head, "covered", None)
-    if callable(covered):
-        mask = np.asarray(covered(grid), bool)
-        if not mask.any():
-            raise ValueError(f"no direction of the {dim} design grid is covered by the head model")
-        grid = grid[mask]
-    return grid
-
-
 def _di_grid(head, step_deg: float = 5.0) -> Directions:
-    grid = sphere_grid(step_deg)
-    covered = getattr(head, "covered", None)
-    if callable(covered):
-        mask = np.asarray(covered(grid), bool)
-        if not mask.all():
-            sub = grid[mask]
-            grid = Directions(sub.phi, sub.theta, sub.weights * (4 * np.pi / sub.weights.sum()))
+    """The DI's sphere grid, limited to a measured head's coverage with its quadrature
+    weights rescaled to 4 pi (the DI then averages over the covered directions)."""
+
+    grid = design_grid("2d", head, step_deg)
+    if grid.n < sphere_grid(step_deg).n:
+        grid = Directions(grid.phi, grid.theta, grid.weights * (4 * np.pi / grid.weights.sum()))
     return grid
 
 
@@ -324,14 +313,14 @@ def _code(*mods: str) -> str:
     return _CODE_FP[key]
 
 
-class _TransferMemo:
-    """Per-run memo of the (cached) head transfer matrices of the design grids."""
+class TransferMemo:
+    """Per-run memo of the (cached) head transfer matrices of the design grids (and
+    their diffuse-field matrices); share one between design_beamformer_cached calls."""
 
     def __init__(self, head, cache: Cache):
         self.head, self.cache, self.memo, self.cmemo = head, cache, {}, {}
 
     def __call__(self, freqs: np.ndarray, grid: Directions) -> np.ndarray:
-        from sim.cache import key_of
 
         k = key_of("G", {"f": freqs, "grid": grid})
         if k not in self.memo:
@@ -350,7 +339,6 @@ class _TransferMemo:
 
     def diffuse(self, freqs: np.ndarray, grid: Directions) -> np.ndarray:
         """:func:`diffuse_matrix` of a grid (memoised; G from the cache)."""
-        from sim.cache import key_of
 
         k = key_of("C", {"f": freqs, "grid": grid})
         if k not in self.cmemo:
@@ -365,7 +353,6 @@ def diffuse_matrix(G: np.ndarray, grid: Directions) -> np.ndarray:
     so the DI of any number of designs on one grid costs one N x N quadratic form each
     instead of a full beampattern (F, M) per design.
     """
-    from beamforming.rlsfi import gram
 
     q = np.asarray(grid.weights, float)
     return gram(np.asarray(G) * np.sqrt(q)[None, :, None]) / (4 * np.pi)
@@ -382,11 +369,6 @@ def directivity_index_fast(weights: np.ndarray, d: np.ndarray, C: np.ndarray) ->
         return 10 * np.log10(num / den)
 
 
-#: Public name of the per-run memo of cached transfer matrices (and diffuse-field
-#: matrices) of the design grids; pass one to several design_beamformer_cached calls.
-TransferMemo = _TransferMemo
-
-
 def design_beamformer_cached(head, look: Directions, dim: str, *, fs: float, length: int = 1024,
                              wng_db: float = -20.0, beamwidth_deg: float = 20.0,
                              grid_step_deg: float = 5.0, cache: Cache | None = None,
@@ -399,44 +381,32 @@ def design_beamformer_cached(head, look: Directions, dim: str, *, fs: float, len
     The cache key holds the head fingerprint, every parameter and the source of the
     beamforming modules, so a change of any of them recomputes the design.
     """
-    from beamforming.desired import desired_response
-    from beamforming.fir import fir_filters, fir_freqs
-    from beamforming.measures import white_noise_gain
-    from beamforming.rlsfi import design_rlsfi
 
     cache = cache if cache is not None else Cache()
-    transfer = transfer if transfer is not None else _TransferMemo(head, cache)
+    transfer = transfer if transfer is not None else TransferMemo(head, cache)
     freqs = fir_freqs(length, fs)
     params = {"head": head, "look": look, "dim": dim, "fs": fs, "length": length,
               "wng_db": wng_db, "beamwidth_deg": beamwidth_deg, "grid_step_deg": grid_step_deg,
-              "code": _code("beamforming.rlsfi", "beamforming.desired", "beamforming.fir",
-                            "beamforming.measures"), "design_version": DESIGN_VERSION}
+              "code": _code("beamforming.beamformer", "beamforming.rlsfi",
+                            "beamforming.desired", "beamforming.fir", "beamforming.measures"),
+              "design_version": DESIGN_VERSION}
 
     def compute():
-        grid = design_grid(head, dim, grid_step_deg)
-        G = transfer(freqs, grid)
+        grid = design_grid(dim, head, grid_step_deg)
+        # A measured head's transfer vanishes towards DC, where even delay-and-sum
+        # misses the WNG bound: there the design takes the maximum-WNG weights.
+        des, fir = design_beamformer(head, look, dim, wng_db, beamwidth_deg, fs, length,
+                                     G=transfer(freqs, grid), grid=grid, infeasible="max_wng")
+        weights = des.weights
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             dl = np.asarray(head.transfer(freqs, look))[:, 0, :]
-        # Where even delay-and-sum cannot reach the WNG bound (a measured head's
-        # transfer vanishes towards DC), the constrained problem is infeasible; its limit
-        # is the maximum-WNG (delay-and-sum) weight w = conj(d) / ||d||^2, used there.
-        dd = np.sum(np.abs(dl) ** 2, axis=1)
-        with np.errstate(divide="ignore"):
-            ok = 10 * np.log10(dd) >= wng_db + 1e-6
-        weights = np.zeros((freqs.size, dl.shape[1]), complex)
-        nz = dd > 0
-        weights[nz] = dl[nz].conj() / dd[nz, None]
-        if ok.any():
-            d = design_rlsfi(head, freqs[ok], grid, desired_response(grid, look, beamwidth_deg),
-                             look, wng_db=wng_db, solver="fast", G=G[ok])
-            weights[ok] = d.weights
-        fir = fir_filters(weights, fs, length)
         dig = _di_grid(head, grid_step_deg)
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
             di = directivity_index_fast(weights, dl, transfer.diffuse(freqs, dig))
             wng = white_noise_gain(weights, head, freqs, look)
+        ok = np.ones(freqs.size, bool) if des.wng_feasible is None else des.wng_feasible
         return {"weights": weights, "fir": fir, "wng_db": wng, "di_db": di,
                 "n_grid": np.asarray(grid.n), "rlsfi_mask": ok}
 
@@ -453,7 +423,7 @@ def design_beamformers(head, looks: Iterable[Directions], dims: Sequence[str] = 
     design grid is computed (or loaded) once and shared by all looks.
     """
     cache = cache if cache is not None else Cache()
-    memo = _TransferMemo(head, cache)
+    memo = TransferMemo(head, cache)
     out = {}
     for dim in dims:                       # dim outer: one grid's G in memory at a time
         for look in looks:
@@ -673,7 +643,6 @@ class StudyResult:
 
     def summary(self) -> pd.DataFrame:
         """Per (theta_int, target azimuth) table (see :func:`sim.report.summary_table`)."""
-        from sim.report import summary_table
 
         return summary_table(self.scenes, self.plan.dims, self.plan.metrics)
 
@@ -685,7 +654,6 @@ def study_plan(scenario, quick: bool = False) -> StudyPlan:
     exactly: unit mean power per dry signal times ``10 ** (level_db / 20)``, speech
     seed ``speech_seed(scenario, source name)``.
     """
-    from sim.scene import speech_seed
 
     if getattr(scenario, "study", None) is None:
         raise ValueError(f"scenario {scenario.name!r} has no 'study' section; run_study "
@@ -728,7 +696,6 @@ def study_plan(scenario, quick: bool = False) -> StudyPlan:
 def dry_signals(plan: StudyPlan) -> dict[str, np.ndarray]:
     """The dry signal of every source name, levelled as :func:`sim.mix.mix` does
     (unit mean power, then ``10 ** (level_db / 20)``), cut to a common length."""
-    from sim.speech import speech_signal
 
     out = {}
     for name, spec in plan.speech.items():
@@ -745,13 +712,10 @@ def apply_mismatch(rirs: Mapping, n_mics: int, mismatch, seed: int) -> dict:
     with the same analytic-signal rotation ``mix`` applies to the images (exact up to
     the finite length of the Hilbert transform of the RIR).
     """
-    from sim.mix import mismatch_gains
-    from sim.scenario import derive_seed
 
     gains = mismatch_gains(n_mics, mismatch, derive_seed(seed, "mix"))
     if gains is None:
         return dict(rirs)
-    from scipy.signal import hilbert
 
     g, ph = np.abs(gains)[:, None], np.angle(gains)[:, None]
     out = {}
@@ -932,7 +896,6 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     t_start = time.perf_counter()
     timings: dict = {}
     if isinstance(scenario, (str, os.PathLike)):
-        from sim.scenario import load_scenario
 
         scenario = load_scenario(scenario)
     if not isinstance(cache, Cache):
@@ -952,7 +915,6 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
 
     # -- head, designs ------------------------------------------------------------------
     t0 = time.perf_counter()
-    from sim.scene import build_head, build_room
 
     head = build_head(scenario)
     looks = list({direction_key(s.look): s.look for s in plan.scenes}.values())
@@ -1044,7 +1006,6 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     result = StudyResult(scenes=df, designs=designs, design_curves=curves, plan=plan,
                          timings=timings, info=info)
     if out_dir is not None:
-        from sim.report import write_report
 
         t0 = time.perf_counter()
         result.files = write_report(result, out_dir)

@@ -536,7 +536,11 @@ def write_report(result, out_dir) -> list[Path]:
         p.write_text(_comparison_markdown(result, summary, ptab, cl, design))
         files.append(p)
     p = out / "run_info.json"
-    p.write_text(json.dumps({"info": result.info, "timings_s": result.timings,
+    # Paths relative to the working directory, so a committed report names no machine.
+    info = dict(result.info, scenario_path=_rel(result.info.get("scenario_path")))
+    if isinstance(info.get("cache"), dict) and info["cache"].get("dir"):
+        info["cache"] = dict(info["cache"], dir=_rel(info["cache"]["dir"]))
+    p.write_text(json.dumps({"info": info, "timings_s": result.timings,
                              "claims": cl}, indent=2, default=str))
     files.append(p)
     return files

@@ -59,6 +59,8 @@ CLEARANCE_M = 0.01
 MIN_ABSORPTION = 0.01
 #: Radius of the default rigid-sphere head (``sim.head.sphere.default_head``).
 DEFAULT_HEAD_RADIUS_M = 0.0875
+#: Source distance of the head transfer functions given to the beamformer design, m.
+DEFAULT_SOURCE_DISTANCE_M = 1.1
 #: 24 ln(10) / c: Sabine's constant, s/m.
 _SABINE = 24.0 * math.log(10.0) / SPEED_OF_SOUND
 _METRICS = ("fwsegsnr", "si_sdr", "pesq", "stoi")
@@ -475,6 +477,9 @@ class HeadConfig(_Section):
     sofa_path: str | None = None
     sofa_interpolation: Literal["nearest", "spherical_harmonics"] = "nearest"
     radius_m: float = Field(DEFAULT_HEAD_RADIUS_M, gt=0)
+    # The study designed its beamformers from HRTFs measured at 1.1 m; the room
+    # simulation always uses each arrival's own distance instead.
+    design_distance_m: float | None = Field(DEFAULT_SOURCE_DISTANCE_M, gt=0)
     mic_directions_deg: list[list[float]] | None = None
     n_mics: int | None = Field(None, ge=1)
     position_m: list[float]
@@ -484,7 +489,8 @@ class HeadConfig(_Section):
     self_noise_snr_db: float | None = None
     mismatch: MismatchConfig | None = None
 
-    @field_validator("radius_m", "yaw_deg", "pitch_deg", "roll_deg", "self_noise_snr_db")
+    @field_validator("radius_m", "design_distance_m", "yaw_deg", "pitch_deg", "roll_deg",
+                     "self_noise_snr_db")
     @classmethod
     def _fin(cls, v):
         return None if v is None else _finite(v)
@@ -541,6 +547,10 @@ class HeadConfig(_Section):
             if self.sofa_path is not None:
                 problems.append((("sofa_path",), f"only used with model 'sofa' (model is "
                                  f"{self.model!r})"))
+            if (self.design_distance_m is not None
+                    and self.design_distance_m <= self.radius_m):
+                problems.append((("design_distance_m",), f"must exceed radius_m = "
+                                 f"{self.radius_m:g} m (got {self.design_distance_m:g} m)"))
             n = len(self.mic_directions_deg) if self.mic_directions_deg else 12
             if self.n_mics is not None and self.n_mics != n:
                 what = ("mic_directions_deg lists" if self.mic_directions_deg

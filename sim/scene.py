@@ -47,7 +47,10 @@ def build_head(cfg, fs: int | None = None):
     -------
     HeadModel
         ``RigidSphereHead`` (model ``sphere``), ``FreeFieldArray`` (``freefield``: the
-        same microphone layout at ``radius_m`` without the head) or ``SofaHead``.
+        same microphone layout at ``radius_m`` without the head) or ``SofaHead``. The
+        sphere and free-field models give their transfer functions for a point source
+        at ``design_distance_m`` (plane waves if null) unless a caller asks for
+        another distance, as the room simulation does for every arrival.
     """
     if isinstance(cfg, Scenario):
         fs = cfg.fs if fs is None else fs
@@ -62,10 +65,12 @@ def build_head(cfg, fs: int | None = None):
         from sim.head.sphere import RigidSphereHead, default_mic_directions
         dirs = cfg.mic_directions or default_mic_directions()
         if cfg.model == "sphere":
-            head = RigidSphereHead(radius=cfg.radius_m, mic_directions=dirs)
+            head = RigidSphereHead(radius=cfg.radius_m, mic_directions=dirs,
+                                   source_distance=cfg.design_distance_m)
         else:
             from sim.head.freefield import FreeFieldArray
-            head = FreeFieldArray(cfg.radius_m * dirs.vectors)
+            head = FreeFieldArray(cfg.radius_m * dirs.vectors,
+                                  source_distance=cfg.design_distance_m)
     if cfg.n_mics is not None and head.n_mics != cfg.n_mics:
         raise ValueError(f"head.n_mics: is {cfg.n_mics} but the {cfg.model} head has "
                          f"{head.n_mics} microphones")

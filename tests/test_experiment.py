@@ -47,11 +47,11 @@ FWSEGSNR_COLUMNS = [
 ]
 
 #: Margins by which the 2-D output must beat the 1-D output and the input at every
-#: (theta_int, target azimuth) of the quick run. Measured when this test was written:
-#: smallest 2-D - 1-D margin +0.92 dB, smallest 2-D - input margin +2.28 dB (15 s of
-#: speech, rigid-sphere head); the thresholds leave ~0.4 dB / 0.8 dB of room.
-MARGIN_2D_OVER_1D_DB = 0.5
-MARGIN_2D_OVER_INPUT_DB = 1.5
+#: (theta_int, target azimuth) of the quick run. Measured (15 s of speech, rigid-sphere
+#: head, designs from its 1.1 m transfer functions): smallest 2-D - 1-D margin
+#: +1.88 dB, smallest 2-D - input margin +3.53 dB; the thresholds leave ~0.9 dB / 1 dB.
+MARGIN_2D_OVER_1D_DB = 1.0
+MARGIN_2D_OVER_INPUT_DB = 2.5
 
 #: Golden tolerance, dB (absolute, every column). The whole chain is deterministic
 #: (seeded speech order, seeded room tail, deterministic designs); re-runs on one
@@ -199,8 +199,8 @@ def test_golden_table(quick):
       ``sim.mix`` (the two tests above), so the numbers are those of the plain
       definition of the experiment;
     * the study's relations hold on them: 2-D > 1-D > input at every row (margins
-      above), the 1-D gain shrinks at theta_int = 73.3 deg (-0.65 dB) while the 2-D
-      gain hardly changes (-0.10 dB);
+      above), the 1-D gain shrinks at theta_int = 73.3 deg (-0.78 dB) while the 2-D
+      gain hardly changes (-0.01 dB);
     * physical bounds: every value within fwSegSNR's [-10, 35] dB; the input SI-SDR
       lies within +-2.3 dB of 0 dB as it must for equal-power sources at 1.0 m and
       1.0/1.044 m; the input fwSegSNR (6.7..7.8 dB) sits in the range the study
@@ -233,7 +233,9 @@ def test_cached_rerun_is_identical_and_serial_equals_parallel(quick, tmp_path):
     b = run_study(sc, quick=True, progress=False, cache=Cache(cache_dir), workers=1,
                   scene_filter=keep, duration_s=3.0)
     assert a.info["cache"]["misses"] == 0 and b.info["cache"]["misses"] == 0
-    pd.testing.assert_frame_equal(a.scenes, b.scenes, check_exact=True)
+    # Not bit for bit: the pool's workers run BLAS single-threaded, the serial path
+    # with the default threads, so sums may round differently in the last bits.
+    pd.testing.assert_frame_equal(a.scenes, b.scenes, check_exact=False, rtol=1e-12)
 
 
 # ------------------------------------------------------------------------ KEMAR

@@ -438,6 +438,12 @@ def test_build_heads(tmp_path):
     h = build_head(parse_scenario(d))
     assert isinstance(h, RigidSphereHead) and h.n_mics == 12
     np.testing.assert_allclose(h.mic_positions, default_head().mic_positions)
+    assert h.source_distance == default_head().source_distance == 1.1   # as measured in the study
+    d["head"]["design_distance_m"] = None
+    assert build_head(parse_scenario(d)).source_distance is None         # plane waves
+    d["head"]["design_distance_m"] = 0.05
+    assert "head.design_distance_m: must exceed radius_m" in _err(d)
+    del d["head"]["design_distance_m"]
     d["head"]["model"] = "freefield"
     d["head"]["mic_directions_deg"] = [[90, 90], [270, 90], [0, 45]]
     d["head"]["radius_m"] = 0.05
