@@ -457,11 +457,13 @@ def solve_rlsfi(G, b, d, wng_db=-20.0, solver="fast", freqs_hz=None, infeasible=
     objective = np.zeros(F)
     status = None
     if ok.any():
+        # a view, not a copy of G (hundreds of MB for the 2-D grid), when all are feasible
+        sel = slice(None) if ok.all() else ok
         if solver == "fast":
-            w[ok], mu[ok], act, objective[ok] = solve_rlsfi_fast(G[ok], b, d[ok], gamma)
-            active[ok] = act
+            w[sel], mu[sel], act, objective[sel] = solve_rlsfi_fast(G[sel], b, d[sel], gamma)
+            active[sel] = act
         else:
-            w[ok], st = solve_rlsfi_cvxpy(G[ok], b, d[ok], gamma)
+            w[sel], st = solve_rlsfi_cvxpy(G[sel], b, d[sel], gamma)
             status = [None] * F
             for i, si in zip(np.flatnonzero(ok), st):
                 status[i] = si
