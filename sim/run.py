@@ -69,10 +69,7 @@ def summary_text(result, wall_s: float) -> str:
             lines.append(f"    az {r.target_azimuth_deg:5.0f} deg        {cells}")
         means = "".join(f"{part[f'{c}_db'].mean():>16.2f}" for c in chans)
         lines.append(f"    mean                {means}")
-    try:
-        design = design_table(result)
-    except Exception:  # noqa: BLE001
-        design = None
+    design = design_table(result) if len(result.design_curves) else None
     lines.append("Claims of the study, tested on these data:")
     for c in claims(s, design):
         mark = {True: "REPRODUCED", False: "NOT reproduced", None: "n/a"}[c["reproduced"]]
