@@ -255,7 +255,9 @@ class HeadRoom:
         if t60 is not None and absorption is not None:
             raise ValueError("give either t60 or absorption, not both")
         if t60 is None and absorption is None:
-            raise ValueError("give t60 (target reverberation time, s) or absorption")
+            if mode != "anechoic":
+                raise ValueError("give t60 (target reverberation time, s) or absorption")
+            absorption = 1.0        # no reflection is simulated: the walls do not matter
         self.t60_target = None if t60 is None else self._check_t60(t60)
         if t60 is not None:
             absorption = self._absorption_for_t60(self.t60_target)

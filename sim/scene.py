@@ -23,12 +23,15 @@ Seeds (all derived with :func:`sim.scenario.derive_seed`, stable across processe
 
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
 
+from sim.head.freefield import FreeFieldArray
+from sim.head.sofa import SofaHead
+from sim.head.sphere import RigidSphereHead, default_mic_directions
 from sim.mix import Mixture, mix
+from sim.room import HeadRoom
 from sim.scenario import HeadConfig, Scenario, SceneSpec, derive_seed
+from sim.speech import speech_signal
 
 __all__ = ["build_head", "build_room", "scene_rirs", "simulate_scene", "speech_seed"]
 
@@ -59,16 +62,13 @@ def build_head(cfg, fs: int | None = None):
         raise TypeError(f"build_head needs a Scenario or HeadConfig, got {type(cfg).__name__}")
     fs = 16000 if fs is None else fs
     if cfg.model == "sofa":
-        from sim.head.sofa import SofaHead
         head = SofaHead(cfg.sofa_path, fs=fs, interpolation=cfg.sofa_interpolation)
     else:
-        from sim.head.sphere import RigidSphereHead, default_mic_directions
         dirs = cfg.mic_directions or default_mic_directions()
         if cfg.model == "sphere":
             head = RigidSphereHead(radius=cfg.radius_m, mic_directions=dirs,
                                    source_distance=cfg.design_distance_m)
         else:
-            from sim.head.freefield import FreeFieldArray
             head = FreeFieldArray(cfg.radius_m * dirs.vectors,
                                   source_distance=cfg.design_distance_m)
     if cfg.n_mics is not None and head.n_mics != cfg.n_mics:
@@ -78,23 +78,15 @@ def build_head(cfg, fs: int | None = None):
 
 
 def build_room(scenario: Scenario, head):
-    """The :class:`sim.room.HeadRoom` of a scenario with ``head`` at its position.
-
-    Optional room settings (``scattering``, ``air_absorption``) are passed only when
-    set to a non-default value; a ValueError names the setting if ``HeadRoom`` does
-    not support it.
-    """
-    from sim.room import HeadRoom
-
+    """The :class:`sim.room.HeadRoom` of a scenario with ``head`` at its position."""
     r = scenario.room
-    t60, absorption = r.t60_s, r.absorption
-    if r.mode == "anechoic" and t60 is None and absorption is None:
-        absorption = 1.0   # HeadRoom wants one of them; unused without reflections
     kwargs = dict(
         dimensions=None if r.dimensions_m is None else tuple(r.dimensions_m),
         mesh=r.mesh,
-        t60=t60,
-        absorption=absorption,
+        t60=r.t60_s,
+        absorption=r.absorption,
+        scattering=r.scattering,
+        air_absorption=r.air_absorption,
         head_position=np.asarray(scenario.head.position_m, dtype=float),
         head_rotation=scenario.head.rotation,
         fs=scenario.fs,
@@ -102,18 +94,6 @@ def build_room(scenario: Scenario, head):
         max_order=r.max_order,
         seed=scenario.seed,
     )
-    try:
-        params = inspect.signature(HeadRoom).parameters
-    except (TypeError, ValueError):
-        params = {}
-    accepts_kwargs = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
-    optional = {"scattering": (r.scattering, None), "air_absorption": (r.air_absorption, False)}
-    for name, (value, default) in optional.items():
-        if name in params or accepts_kwargs:
-            if value != default or name in params:
-                kwargs[name] = value
-        elif value != default:
-            raise ValueError(f"room.{name}: {value!r} is not supported by sim.room.HeadRoom")
     return HeadRoom(head, **kwargs)
 
 
@@ -156,8 +136,6 @@ def simulate_scene(scenario: Scenario, scene: SceneSpec | int = 0, duration_s: f
     Mixture
         With ``roles`` of the scene; images keyed by source name.
     """
-    from sim.speech import speech_signal
-
     if not isinstance(scene, SceneSpec):
         scene = scenario.scene(int(scene))
     if duration_s is None:
