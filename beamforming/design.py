@@ -29,10 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
+from beamforming import figures
 from beamforming.beamformer import design_beamformer, fir_measures
 from beamforming.fir import fir_freqs
 from beamforming.measures import directivity_index
 from sim.geometry import DEFAULT_FS, Directions, sphere_grid
+from sim.head import SofaHead, default_head
 
 __all__ = ["load_head", "main"]
 
@@ -40,14 +42,8 @@ __all__ = ["load_head", "main"]
 def load_head(spec: str, fs: float = DEFAULT_FS):
     """``"default"`` -> default rigid-sphere head; ``"sofa:PATH"`` -> ``SofaHead(PATH)``."""
     if spec == "default":
-        from sim.head.sphere import default_head
-
         return default_head()
     if spec.startswith("sofa:"):
-        try:
-            from sim.head.sofa import SofaHead
-        except ImportError as exc:          # pragma: no cover - depends on the project state
-            raise SystemExit(f"--head sofa: needs sim.head.sofa.SofaHead ({exc})") from exc
         return SofaHead(spec[5:], fs=fs)
     raise SystemExit(f"--head must be 'default' or 'sofa:PATH', got {spec!r}")
 
@@ -128,8 +124,6 @@ def main(argv=None):
               f"{freqs[band][np.argmin(di[band])]:.0f} Hz); FIR WNG on a 4x grid >= "
               f"{fd['wng_db'][bd].min():.3f} dB (all bins: {fd['wng_db'].min():.3f} dB)")
     if not args.no_figures:
-        from beamforming import figures
-
         figures.fig_desired(look, args.beamwidth, out / "desired.png")
         if "1-D" in designs:
             figures.fig_ring_beampattern(designs["1-D"], head, out / "ring_beampattern.png")

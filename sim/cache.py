@@ -55,6 +55,8 @@ from typing import Any
 
 import numpy as np
 
+from sim.geometry import Directions, fibonacci_grid
+
 __all__ = [
     "CACHE_FORMAT_VERSION",
     "Cache",
@@ -109,8 +111,6 @@ def canonical(obj: Any) -> Any:
     :func:`head_fingerprint`; dataclasses -> their fields.
     """
     from dataclasses import fields, is_dataclass
-
-    from sim.geometry import Directions
 
     if obj is None or isinstance(obj, (bool, str)):
         return obj
@@ -176,7 +176,6 @@ def head_fingerprint(head) -> str:
         return memo[1]
     import warnings
 
-    from sim.geometry import fibonacci_grid
 
     pos = np.asarray(head.mic_positions, dtype=float)
     freqs = np.asarray(_PROBE_FREQS_HZ)

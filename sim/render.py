@@ -26,6 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.mix import write_wav
+from sim.scenario import ScenarioError, load_scenario
+from sim.scene import build_head, build_room, scene_rirs, simulate_scene
+
 __all__ = ["schroeder_curve", "decay_fit", "decay_time", "main"]
 
 
@@ -123,7 +127,6 @@ def main(argv=None) -> int:
     parser.add_argument("--mic", type=int, default=0, help="microphone of the RIR plot")
     args = parser.parse_args(argv)
 
-    from sim.scenario import ScenarioError, load_scenario
 
     try:
         sc = load_scenario(args.scenario)
@@ -135,8 +138,6 @@ def main(argv=None) -> int:
         return _error(f"--scene {args.scene} is out of range: {args.scenario} has {n} "
                       f"scene{'s' if n != 1 else ''} (0..{n - 1})")
 
-    from sim.mix import write_wav
-    from sim.scene import build_head, build_room, scene_rirs, simulate_scene
 
     scene = sc.scenes()[args.scene]
     try:

@@ -26,6 +26,11 @@ import sys
 import time
 from pathlib import Path
 
+from sim.cache import Cache
+from sim.experiment import run_study
+from sim.report import claims, design_table
+from sim.scenario import ScenarioError, load_scenario
+
 DEFAULT_SCENARIO = Path("scenarios") / "two_speaker.yaml"
 
 
@@ -53,8 +58,6 @@ def _default_out(scenario_path: Path, name: str, quick: bool) -> Path:
 
 def summary_text(result, wall_s: float) -> str:
     """The one-screen summary printed at the end of a run."""
-    from sim.report import claims, design_table
-
     s = result.summary()
     chans = ["input"] + [f"rlsfi_{d}" for d in result.plan.dims]
     lines = [f"== {result.plan.name}: {result.info['n_scenes']} scenes, "
@@ -88,8 +91,6 @@ def summary_text(result, wall_s: float) -> str:
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     t0 = time.perf_counter()
-    from sim.scenario import ScenarioError, load_scenario
-
     path = Path(args.scenario)
     try:
         scenario = load_scenario(path)
@@ -100,9 +101,6 @@ def main(argv=None) -> int:
     except ScenarioError as exc:
         print(f"error: invalid scenario\n{exc}", file=sys.stderr)
         return 2
-
-    from sim.cache import Cache
-    from sim.experiment import run_study
 
     out = Path(args.out) if args.out else _default_out(path, scenario.name, args.quick)
     if args.cache is not None and args.cache.strip().lower() in {"off", "none", "0"}:

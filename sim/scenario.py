@@ -19,7 +19,6 @@ room frame), so yaw 0 faces +y in the room.
 
 from __future__ import annotations
 
-import glob
 import math
 import os
 import zlib
@@ -30,10 +29,20 @@ from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import numpy as np
 import yaml
-from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, ValidationError,
-                      ValidationInfo, field_validator, model_validator)
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from sim.geometry import SPEED_OF_SOUND, Directions, rotation_matrix
+from sim.speech import builtin_voices, speech_files
 
 __all__ = [
     "ScenarioError", "Scenario", "RoomConfig", "HeadConfig", "MismatchConfig",
@@ -287,46 +296,17 @@ def _shoebox_volume_area(dims) -> tuple[float, float, dict[str, float]]:
 
 
 def _speech_check(spec: str) -> str | None:
-    """None if ``spec`` resolves to speech files, else a message."""
+    """None if ``spec`` resolves to speech files, else a one-line message."""
     try:
-        import sim.speech as speech  # lazy: written by another module
-    except ImportError:
-        speech = None
-    if speech is not None and hasattr(speech, "speech_files"):
-        try:
-            files = speech.speech_files(spec)
-        except Exception as exc:  # noqa: BLE001 -- any failure is a scenario problem
-            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            voices = _builtin_voices(speech)
-            extra = f" (built-in voices: {', '.join(voices)})" if voices and (
-                spec.startswith("builtin:") and "voices" not in msg) else ""
-            return f"speech {spec!r} cannot be used: {msg}{extra}"
-        if not files:
-            return f"speech {spec!r} matches no audio files"
-        return None
-    # Fallback until sim.speech exists: built-in voices are sim/data/speech/<voice>/.
-    if spec.startswith("builtin:"):
-        root = Path(__file__).parent / "data" / "speech"
-        voices = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
-        if voices and spec[len("builtin:"):] not in voices:
-            return (f"unknown built-in voice {spec[len('builtin:'):]!r} "
-                    f"(built-in voices: {', '.join(voices)})")
-        return None
-    p = Path(spec)
-    if p.is_dir():
-        files = [f for f in p.iterdir() if f.suffix.lower() in (".wav", ".flac", ".ogg")]
-    else:
-        files = [f for f in glob.glob(spec) if Path(f).is_file()]
+        files = speech_files(spec)
+    except (ValueError, OSError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        extra = (f" (built-in voices: {', '.join(builtin_voices())})"
+                 if spec.startswith("builtin:") and "voices" not in msg else "")
+        return f"speech {spec!r} cannot be used: {msg}{extra}"
     if not files:
-        return f"speech {spec!r} matches no audio files (a directory or a glob of audio files)"
+        return f"speech {spec!r} matches no audio files"
     return None
-
-
-def _builtin_voices(speech) -> list[str]:
-    try:
-        return list(speech.builtin_voices())
-    except Exception:  # noqa: BLE001
-        return []
 
 
 def _resolve_speech(spec: str, info: ValidationInfo) -> str:
@@ -1108,7 +1088,7 @@ class Scenario(_Section):
             seen = {}
             for i, s in enumerate(self.sources):
                 if s.name in seen:
-                    problems.append(((f"sources", i, "name"), f"duplicate source name {s.name!r}"
+                    problems.append((("sources", i, "name"), f"duplicate source name {s.name!r}"
                                      f" (also sources[{seen[s.name]}])"))
                 seen.setdefault(s.name, i)
         if problems:

@@ -6,8 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-
-from sim.head.figures import frontmost_mic, leftmost_mic, plot_head_layout, plot_transfer_magnitude
+from sim.head.figures import (
+    frontmost_mic,
+    leftmost_mic,
+    plot_head_layout,
+    plot_transfer_magnitude,
+)
 from sim.head.sphere import default_head
 
 
