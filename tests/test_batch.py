@@ -9,7 +9,6 @@ order 1, 2 s of speech, 256-tap designs on a 10-deg grid).
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
@@ -19,7 +18,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 

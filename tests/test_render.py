@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 import soundfile as sf
 import yaml
 
@@ -36,7 +35,6 @@ def _write(tmp_path, data) -> Path:
 
 
 def test_render_writes_all_files(tmp_path, capsys):
-    pytest.importorskip("sim.room", reason="sim.room (HeadRoom) is not available yet")
     from sim.render import main
 
     out = tmp_path / "out"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import trimesh
 from scipy.signal import butter, csd, sosfiltfilt, welch
 
 from sim.geometry import Directions, rotation_matrix, sphere_grid
@@ -191,7 +192,6 @@ def test_bad_source():
 
 
 def test_non_watertight_mesh():
-    trimesh = pytest.importorskip("trimesh")
     box = trimesh.creation.box(extents=(6.0, 5.0, 3.0))
     box.apply_translation((3.0, 2.5, 1.5))
     broken = trimesh.Trimesh(box.vertices, box.faces[:-1], process=False)
@@ -214,7 +214,6 @@ def test_determinism(head):
 
 # ---------------------------------------------------------------------------- mesh
 def test_mesh_box_equals_shoebox(head):
-    trimesh = pytest.importorskip("trimesh")
     box = trimesh.creation.box(extents=(6.0, 5.0, 3.0))
     box.apply_translation((3.0, 2.5, 1.5))
     kw = dict(absorption=0.3, head_position=HEAD_POS, mode="ism", max_order=2,

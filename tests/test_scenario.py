@@ -12,8 +12,12 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sim.scenario import (SOURCE_WALL_MARGIN_M, ScenarioError, load_scenario,
-                          parse_scenario)
+from sim.scenario import (
+    SOURCE_WALL_MARGIN_M,
+    ScenarioError,
+    load_scenario,
+    parse_scenario,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "scenarios" / "two_speaker.yaml"

@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import sofar
 
-sofar = pytest.importorskip("sofar")
-
-from sim.geometry import Directions, fibonacci_grid  # noqa: E402
-from sim.head.freefield import FreeFieldArray  # noqa: E402
-from sim.head.sofa import SofaHead, write_sofa  # noqa: E402
+from sim.geometry import Directions, fibonacci_grid
+from sim.head.freefield import FreeFieldArray
+from sim.head.sofa import SofaHead, write_sofa
+from sim.head.sphere import default_head
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 KEMAR = DATA / "hrtf" / "mit_kemar_normal_pinna.sofa"
@@ -67,9 +67,7 @@ def test_written_file_verifies(tmp_path):
 
 
 def test_round_trip_rigid_sphere(tmp_path):
-    sphere = pytest.importorskip("sim.head.sphere",
-                                 reason="sim/head/sphere.py (RigidSphereHead) not there yet")
-    head = sphere.default_head()
+    head = default_head()
     dirs = fibonacci_grid(24)
     path = write_sofa(head, tmp_path / "sphere.sofa", dirs, fs=16000, n_taps=256)
     back = SofaHead(path)
@@ -222,7 +220,7 @@ def test_bad_inputs(tmp_path):
 
 def test_missing_required_field(tmp_path):
     write_sofa(_small_array(), tmp_path / "a.sofa", fibonacci_grid(8), n_taps=32)
-    from netCDF4 import Dataset                  # sofar refuses to write such a file
+    from netCDF4 import Dataset  # sofar refuses to write such a file
     p = tmp_path / "b.sofa"
     p.write_bytes((tmp_path / "a.sofa").read_bytes())
     with Dataset(p, "a") as ds:

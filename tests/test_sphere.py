@@ -5,7 +5,13 @@ import pytest
 from scipy.integrate import quad
 from scipy.special import eval_legendre, spherical_jn, spherical_yn
 
-from sim.geometry import FRONT, Directions, great_circle_angle, rotation_matrix, sphere_grid
+from sim.geometry import (
+    FRONT,
+    Directions,
+    great_circle_angle,
+    rotation_matrix,
+    sphere_grid,
+)
 from sim.head.base import HeadModel
 from sim.head.freefield import free_field_transfer
 from sim.head.sphere import (
