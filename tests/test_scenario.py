@@ -468,3 +468,15 @@ def test_build_heads(tmp_path):
     p.write_text(yaml.safe_dump(d))
     with pytest.raises(ScenarioError, match=r"head\.n_mics: is 5 but the SOFA file has 4"):
         load_scenario(p)
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.yaml")), ids=lambda p: p.name)
+def test_every_shipped_scenario_loads(path):
+    """Each scenario file in scenarios/ passes the full validation (the KEMAR one only
+    where the shared data folder is checked out beside the repository)."""
+    text = path.read_text()
+    if "shared/data" in text and not (ROOT.parent / "shared" / "data").is_dir():
+        pytest.skip(f"{path.name} needs ../shared/data, which is not checked out beside the repo")
+    sc = load_scenario(path)
+    assert sc.name == path.stem
+    assert sc.montecarlo is not None or len(sc.scenes()) >= 1
