@@ -295,6 +295,16 @@ def _shoebox_volume_area(dims) -> tuple[float, float, dict[str, float]]:
     return lx * ly * lz, sum(areas.values()), areas
 
 
+def _existing_file(v, info: ValidationInfo, what: str) -> str | None:
+    """``v`` resolved against the scenario's folder; a ValueError if no such file."""
+    if v is None:
+        return v
+    p = _resolve(v, info)
+    if not Path(p).is_file():
+        raise ValueError(f"{what} file not found: {p}")
+    return p
+
+
 def _speech_check(spec: str) -> str | None:
     """None if ``spec`` resolves to speech files, else a one-line message."""
     try:
@@ -351,12 +361,7 @@ class RoomConfig(_Section):
     @field_validator("mesh")
     @classmethod
     def _mesh(cls, v, info: ValidationInfo):
-        if v is None:
-            return v
-        p = _resolve(v, info)
-        if not Path(p).is_file():
-            raise ValueError(f"mesh file not found: {p}")
-        return p
+        return _existing_file(v, info, "mesh")
 
     @field_validator("absorption")
     @classmethod
@@ -483,12 +488,7 @@ class HeadConfig(_Section):
     @field_validator("sofa_path")
     @classmethod
     def _sofa(cls, v, info: ValidationInfo):
-        if v is None:
-            return v
-        p = _resolve(v, info)
-        if not Path(p).is_file():
-            raise ValueError(f"SOFA file not found: {p}")
-        return p
+        return _existing_file(v, info, "SOFA")
 
     @field_validator("mic_directions_deg")
     @classmethod
