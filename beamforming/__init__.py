@@ -4,8 +4,8 @@ Light imports only: cvxpy (the reference solver), matplotlib (figures) and sound
 (the command line) are imported where they are used.
 """
 
-from beamforming.desired import desired_response
 from beamforming.beamformer import design_beamformer, design_grid, fir_measures
+from beamforming.desired import desired_response
 from beamforming.fir import fir_filters, fir_freqs, fir_response
 from beamforming.measures import beampattern, directivity_index, white_noise_gain
 from beamforming.rlsfi import RLSFIDesign, design_rlsfi, solve_rlsfi
