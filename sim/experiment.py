@@ -17,7 +17,9 @@ Everything between a dry source signal and a scored signal is linear and
 time-invariant, so the experiment never forms 12-channel mixtures:
 
 1. RIRs are computed once per *distinct* source position (7 target + 12 interferer
-   positions for the default grid), cached on disk (:mod:`sim.cache`).
+   positions for the default grid), cached on disk (:mod:`sim.cache`); with
+   ``study.source_directivity`` every source has that pattern and faces the head
+   centre, so the position still determines the RIR (the pattern is in the cache key).
 2. One beamformer design per (look direction, dimension): 7 looks x {1-D, 2-D} = 14.
 3. For a source with RIR ``r`` (N, T) and a beamformer with FIR filters ``h`` (N, L),
    the *effective response* ``e = sum_n r_n * h_n`` (length T + L - 1) is a single
@@ -69,6 +71,7 @@ from sim.geometry import Directions, sphere_grid
 from sim.metrics import FwSegSnrReference, pesq_wb, stoi
 from sim.mix import mismatch_gains
 from sim.report import summary_table, write_report
+from sim.room import SourceDirectivity
 from sim.scenario import derive_seed, load_scenario
 from sim.scene import build_head, build_room, speech_seed
 from sim.speech import speech_signal
@@ -448,12 +451,16 @@ def position_key(p) -> tuple[float, float, float]:
 
 
 def source_rirs(room, positions: Iterable, *, cache: Cache | None = None,
-                room_params: Any = None, workers: int = 1) -> dict:
+                room_params: Any = None, workers: int = 1,
+                directivity: str = "omni") -> dict:
     """RIRs ``{position_key: (N, T)}`` of the distinct positions, cached on disk.
 
     ``room_params`` must describe the room completely (the scenario's room section,
     the head, fs, seed ...); without it nothing is cached (a room object cannot be
-    fingerprinted reliably).
+    fingerprinted reliably). ``directivity``: the sources' pattern
+    (:data:`sim.room.DIRECTIVITY_PATTERNS`), every source facing the head centre; it
+    enters the cache key unless it is ``"omni"`` (whose key is the one without
+    directivity).
     """
     cache = cache if cache is not None else Cache()
     keys = list(dict.fromkeys(position_key(p) for p in positions))
@@ -464,6 +471,8 @@ def source_rirs(room, positions: Iterable, *, cache: Cache | None = None,
         if room_params is not None and cache.enabled:
             params = {"room": room_params, "position": list(k),
                       "code": _code("sim.room", "sim.scene")}
+            if directivity != "omni":
+                params["directivity"] = {"pattern": directivity, "facing": "head"}
             hit = cache.load("rir", params)
             if hit is not None:
                 cache.stats._count("rir", "hits")
@@ -473,7 +482,7 @@ def source_rirs(room, positions: Iterable, *, cache: Cache | None = None,
     if todo:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            rirs = _compute_rirs(room, [k for k, _ in todo], workers)
+            rirs = _compute_rirs(room, [k for k, _ in todo], workers, directivity)
         if caught:                  # e.g. SofaHead coverage warnings: one summary line
             first = str(caught[0].message)
             warnings.warn(f"{len(caught)} warnings while computing {len(todo)} RIRs, the "
@@ -502,10 +511,13 @@ def room_description(scenario, head) -> dict:
     return desc
 
 
-def _compute_rirs(room, keys, workers):
+def _compute_rirs(room, keys, workers, directivity="omni"):
     # Serial: 19 RIRs of the default scenario take ~2-3 s, less than starting a pool
     # that would also have to pickle the room.
-    return [np.asarray(room.rir(np.asarray(k)), float) for k in keys]
+    if directivity == "omni":
+        return [np.asarray(room.rir(np.asarray(k)), float) for k in keys]
+    return [np.asarray(room.rir(np.asarray(k), directivity=SourceDirectivity.towards(
+        directivity, k, room.head_position)), float) for k in keys]
 
 
 # =====================================================================================
@@ -609,6 +621,7 @@ class StudyPlan:
     metrics: tuple
     mismatch: Any = None
     self_noise_snr_db: float | None = None
+    source_directivity: str = "omni"     # pattern of every source, facing the head
 
 
 @dataclass
@@ -690,7 +703,8 @@ def study_plan(scenario, quick: bool = False) -> StudyPlan:
                          else scenario.speech.duration_s),
         dims=tuple(bf.designs), wng_db=float(bf.wng_db), beamwidth_deg=float(bf.beamwidth_deg),
         fir_length=int(bf.fir_length), grid_step_deg=float(bf.grid_step_deg), metrics=metrics,
-        mismatch=scenario.head.mismatch, self_noise_snr_db=scenario.head.self_noise_snr_db)
+        mismatch=scenario.head.mismatch, self_noise_snr_db=scenario.head.self_noise_snr_db,
+        source_directivity=str(scenario.study.source_directivity))
 
 
 def dry_signals(plan: StudyPlan) -> dict[str, np.ndarray]:
@@ -929,7 +943,8 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     positions = [s.target_position for s in plan.scenes] + [
         p for s in plan.scenes for p in s.interferer_positions]
     room_params = room_description(scenario, head)
-    rirs = source_rirs(room, positions, cache=cache, room_params=room_params, workers=workers)
+    rirs = source_rirs(room, positions, cache=cache, room_params=room_params, workers=workers,
+                       directivity=plan.source_directivity)
     rirs = apply_mismatch(rirs, head.n_mics, plan.mismatch, plan.seed)
     timings["rirs_s"] = time.perf_counter() - t0
 

@@ -79,6 +79,28 @@ in inside-tests), and our tail noise uses ``np.random.default_rng`` seeded by
 ``(seed, source position in 0.1 mm)``, so the same seed and source give the same array
 bit for bit, and two sources in one room get independent tails.
 
+Source directivity
+------------------
+``rir(position, directivity=SourceDirectivity(pattern, facing))`` gives the source a
+frequency-independent first-order pattern ``g(cos) = a + (1 - a) cos(angle from
+facing)`` (:data:`DIRECTIVITY_PATTERNS`: a = 1 omni, 0.7 subcardioid, 0.5 cardioid,
+0.25 hypercardioid), normalised so that the on-axis pressure equals the omni source's
+(g = 1 on axis). Every image-source arrival is weighted by g of its emission direction
+seen in the REAL source's frame: an image of a shoebox is the source mirrored by the
+walls it reflected from, so its orientation is the source's with each axis flipped that
+has an odd number of reflections (the parity follows from the image position,
+``x_img = +x_s + 2 n Lx`` even, ``-x_s + 2 n Lx`` odd); the direction image -> head is
+un-mirrored and g applied (the direct path: the direction source -> head). The
+diffuse tail is an approximation: pra's ray tracer is run for an omni source, and the
+diffuse energy is proportional to the radiated power, so the tail's energy is scaled
+by ``1 / Q`` with the directivity factor ``Q = 1 / (a^2 + (1 - a)^2 / 3)`` (3 for the
+cardioid): the source radiates 1/Q of the omni's power for the same on-axis pressure.
+This ignores that the first late reflections still remember the source's orientation
+(ISM order 3 covers the strongly oriented part). Mesh rooms support only the omni
+source (ValueError otherwise: the image parity is defined for a shoebox). The omni
+source (``directivity=None`` or pattern ``"omni"``) takes exactly the code path
+without directivity, bit for bit.
+
 Defaults
 --------
 * mode ``"hybrid"``: ISM order 3 (pra's recommended order for its hybrid simulator)
@@ -108,8 +130,8 @@ from pyroomacoustics.acoustics import antoni_magnitude_octave_filter_response
 from sim.checks import sampling_rate
 from sim.geometry import DEFAULT_FS, SPEED_OF_SOUND, Directions, fibonacci_grid
 
-__all__ = ["HeadRoom", "DEFAULT_DIMENSIONS", "DEFAULT_HEAD_POSITION", "DEFAULT_T60",
-           "SHOEBOX_WALLS", "schroeder_t60"]
+__all__ = ["HeadRoom", "SourceDirectivity", "DIRECTIVITY_PATTERNS", "DEFAULT_DIMENSIONS",
+           "DEFAULT_HEAD_POSITION", "DEFAULT_T60", "SHOEBOX_WALLS", "schroeder_t60"]
 
 #: The default lab room (6 m x 5 m x 3 m, 90 m^3, a plausible small lab).
 DEFAULT_DIMENSIONS = (6.0, 5.0, 3.0)
@@ -153,6 +175,61 @@ def schroeder_t60(h, fs, band=None, decay=(-5.0, -25.0), octave_bands=None):
     t = np.arange(i0, i1) / fs
     slope = np.polyfit(t, edc[i0:i1], 1)[0]
     return -60.0 / slope
+
+
+#: First-order source patterns g = a + (1 - a) cos: name -> a.
+DIRECTIVITY_PATTERNS = {"omni": 1.0, "subcardioid": 0.7, "cardioid": 0.5,
+                        "hypercardioid": 0.25}
+
+
+@dataclass(frozen=True)
+class SourceDirectivity:
+    """A frequency-independent first-order source pattern (see the module docstring).
+
+    ``pattern`` one of :data:`DIRECTIVITY_PATTERNS`; ``facing`` the on-axis direction
+    in the room frame (any non-zero 3-vector; stored normalised, as a tuple).
+    """
+
+    pattern: str = "omni"
+    facing: tuple = (0.0, 1.0, 0.0)
+
+    def __post_init__(self):
+        if self.pattern not in DIRECTIVITY_PATTERNS:
+            raise ValueError(f"directivity pattern must be one of "
+                             f"{list(DIRECTIVITY_PATTERNS)}, got {self.pattern!r}")
+        v = np.asarray(self.facing, dtype=float)
+        n = float(np.linalg.norm(v)) if v.shape == (3,) else 0.0
+        if v.shape != (3,) or not np.all(np.isfinite(v)) or n == 0.0:
+            raise ValueError(f"directivity facing must be a non-zero 3-vector (room frame), "
+                             f"got {self.facing!r}")
+        object.__setattr__(self, "facing", tuple(float(x) for x in v / n))
+
+    @classmethod
+    def towards(cls, pattern: str, source, point) -> "SourceDirectivity":
+        """A source at ``source`` facing ``point`` (e.g. the head centre)."""
+        return cls(pattern, tuple(np.asarray(point, float) - np.asarray(source, float)))
+
+    @property
+    def a(self) -> float:
+        return DIRECTIVITY_PATTERNS[self.pattern]
+
+    @property
+    def is_omni(self) -> bool:
+        return self.pattern == "omni"
+
+    @property
+    def q(self) -> float:
+        """Directivity factor Q = 1 / (a^2 + (1 - a)^2 / 3) (on-axis intensity over the
+        mean intensity; 1 omni, 3 cardioid, 4 hypercardioid)."""
+        a = self.a
+        return 1.0 / (a * a + (1.0 - a) ** 2 / 3.0)
+
+    def gain(self, vectors) -> np.ndarray:
+        """Pattern g = a + (1 - a) cos for emission directions (K, 3) in the source
+        frame (any length, non-zero)."""
+        v = np.atleast_2d(np.asarray(vectors, dtype=float))
+        cos = (v @ np.asarray(self.facing)) / np.linalg.norm(v, axis=1)
+        return self.a + (1.0 - self.a) * cos
 
 
 @dataclass(frozen=True)
@@ -531,8 +608,40 @@ class HeadRoom:
                              f"{_MARGIN} m margin)")
         return s
 
-    def rir(self, source_position) -> np.ndarray:
-        """Head-related RIR from a point source to the N microphones, (N, T) float64."""
+    def rir(self, source_position, directivity: SourceDirectivity | None = None) -> np.ndarray:
+        """Head-related RIR from a point source to the N microphones, (N, T) float64.
+
+        ``directivity``: a :class:`SourceDirectivity` (None: omnidirectional); see the
+        module docstring. Non-omni patterns need a shoebox room.
+        """
+        if directivity is not None and not isinstance(directivity, SourceDirectivity):
+            raise TypeError(f"directivity must be a SourceDirectivity or None, "
+                            f"got {type(directivity).__name__}")
+        if directivity is None or directivity.is_omni:
+            return self._rir(source_position)
+        if self._mesh is not None:
+            raise ValueError(f"directivity {directivity.pattern!r}: directional sources are "
+                             "not supported in mesh rooms (only in shoeboxes); use pattern "
+                             "'omni'")
+        return self._rir(source_position, directivity)
+
+    def image_gains(self, source, images, directivity: SourceDirectivity) -> np.ndarray:
+        """The pattern value of each shoebox image (K, 3) of ``source``: the direction
+        image -> head un-mirrored into the real source's frame (per axis: flipped if the
+        image has an odd number of reflections on that axis)."""
+        s = np.asarray(source, dtype=float)
+        img = np.atleast_2d(np.asarray(images, dtype=float))
+        L2 = 2.0 * np.asarray(self.dimensions, dtype=float)
+
+        def off(x):                      # distance of x/(2L) from the nearest integer
+            q = x / L2
+            return np.abs(q - np.round(q))
+        odd = off(img + s) < off(img - s)                 # (K, 3)
+        d = self.head_position - img
+        d = np.where(odd, -d, d)
+        return directivity.gain(d)
+
+    def _rir(self, source_position, directivity=None) -> np.ndarray:
         s = self.check_source(source_position)
         pra.random.seed(self.seed)
         hist = None
@@ -556,8 +665,13 @@ class HeadRoom:
             if self.mode == "hybrid":
                 room.ray_tracing()
                 hist = np.asarray(room.rt_histograms[0][0][0], dtype=float)
+        if directivity is not None and len(arr.orders):
+            g = self.image_gains(s, arr.positions, directivity)
+            arr = _Arrivals(arr.positions, arr.damping * g[:, None], arr.orders)
         out = self._early(arr)
         if hist is not None:
+            if directivity is not None:
+                hist = hist / directivity.q           # radiated power (see the docstring)
             out += self._tail(hist, room.rt_args["hist_bin_size_samples"], s)
         return out
 

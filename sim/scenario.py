@@ -19,6 +19,7 @@ room frame), so yaw 0 faces +y in the room.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import zlib
@@ -46,7 +47,7 @@ from sim.speech import builtin_voices, speech_files
 
 __all__ = [
     "ScenarioError", "Scenario", "RoomConfig", "HeadConfig", "MismatchConfig",
-    "SourceConfig", "SpeechConfig", "StudyConfig", "BeamformerConfig",
+    "SourceConfig", "DirectivityConfig", "DIRECTIVITY_PATTERNS", "SpeechConfig", "StudyConfig", "BeamformerConfig",
     "Distribution", "MonteCarloConfig", "MCTargetConfig", "MCInterferersConfig", "MCRoomConfig",
     "SceneSource", "SceneSpec", "load_scenario", "parse_scenario", "derive_seed",
     "WALLS", "OCTAVE_BANDS_HZ", "SOURCE_WALL_MARGIN_M", "CLEARANCE_M", "MIN_ABSORPTION", "DEFAULT_HEAD_RADIUS_M",
@@ -73,6 +74,9 @@ DEFAULT_SOURCE_DISTANCE_M = 1.1
 #: 24 ln(10) / c: Sabine's constant, s/m.
 _SABINE = 24.0 * math.log(10.0) / SPEED_OF_SOUND
 _METRICS = ("fwsegsnr", "si_sdr", "pesq", "stoi")
+#: Source directivity patterns (``sim.room.DIRECTIVITY_PATTERNS``: g = a + (1 - a) cos).
+DIRECTIVITY_PATTERNS = ("omni", "subcardioid", "cardioid", "hypercardioid")
+_Pattern = Literal["omni", "subcardioid", "cardioid", "hypercardioid"]
 
 
 # --------------------------------------------------------------------------- errors
@@ -573,6 +577,39 @@ def _point(v):
     return [float(x) for x in v]
 
 
+class DirectivityConfig(_Section):
+    """A source's first-order pattern and where it points (room frame)."""
+
+    pattern: _Pattern = "omni"
+    facing: Any = "head"
+
+    @field_validator("facing")
+    @classmethod
+    def _facing(cls, v):
+        msg = ("must be 'head' (pointing from the source at the head centre) or "
+               "[azimuth_deg, theta_deg] in the room frame")
+        if isinstance(v, str):
+            if v != "head":
+                raise ValueError(f"{msg} (got {_short(v)})")
+            return v
+        if not isinstance(v, (list, tuple)) or len(v) != 2 or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            raise ValueError(f"{msg} (got {_short(v)})")
+        az, th = float(v[0]), float(v[1])
+        if not math.isfinite(az):
+            raise _Problems([((0,), f"azimuth must be a finite number (got {v[0]!r})")])
+        if not (math.isfinite(th) and 0.0 <= th <= 180.0):
+            raise _Problems([((1,), f"polar angle must lie in [0, 180] deg (got {v[1]!r})")])
+        return [az, th]
+
+    @property
+    def facing_vector(self) -> np.ndarray | None:
+        """Unit vector of ``facing`` in the room frame; None for ``"head"``."""
+        if self.facing == "head":
+            return None
+        return Directions.from_degrees(*self.facing).vectors[0]
+
+
 class SourceConfig(_Section):
     """One sound source: head-relative (azimuth/theta/distance) or absolute position."""
 
@@ -584,6 +621,7 @@ class SourceConfig(_Section):
     position_m: list[float] | None = None
     speech: str | None = None
     level_db: float = 0.0
+    directivity: DirectivityConfig | None = None
 
     @field_validator("azimuth_deg", "distance_m", "level_db")
     @classmethod
@@ -668,6 +706,7 @@ class StudyConfig(_Section):
     interferer_horizontal_distance_m: float = Field(1.0, gt=0)
     target_level_db: float = 0.0
     interferer_level_db: float = 0.0
+    source_directivity: _Pattern = "omni"
 
     @field_validator("target_azimuths_deg", "interferer_azimuths_deg")
     @classmethod
@@ -1091,6 +1130,14 @@ class Scenario(_Section):
                     problems.append((("sources", i, "name"), f"duplicate source name {s.name!r}"
                                      f" (also sources[{seen[s.name]}])"))
                 seen.setdefault(s.name, i)
+        if self.room.mesh is not None:
+            mesh_msg = ("directional sources need a shoebox room (dimensions_m); a mesh "
+                        "room supports only 'omni'")
+            for i, s in enumerate(self.sources):
+                if s.directivity is not None and s.directivity.pattern != "omni":
+                    problems.append((("sources", i, "directivity", "pattern"), mesh_msg))
+            if self.study is not None and self.study.source_directivity != "omni":
+                problems.append((("study", "source_directivity"), mesh_msg))
         if problems:
             raise _Problems(problems)
         # --- fs --------------------------------------------------------------
@@ -1186,15 +1233,20 @@ class Scenario(_Section):
             srcs, locs = [], []
             for i, s in enumerate(self.sources):
                 speech = s.speech or getattr(self.speech, s.role)
+                d = s.directivity
+                dkw = {} if d is None else dict(
+                    directivity=d.pattern,
+                    facing=None if d.facing_vector is None else tuple(d.facing_vector))
                 if s.position_m is not None:
-                    srcs.append(_source_abs(s.name, s.role, s.position_m, head, rot, speech,
-                                            s.level_db))
+                    src = _source_abs(s.name, s.role, s.position_m, head, rot, speech,
+                                      s.level_db)
                     locs.append(("sources", i, "position_m"))
                 else:
                     theta = 90.0 if s.theta_deg is None else s.theta_deg
-                    srcs.append(_source_rel(s.name, s.role, s.azimuth_deg, theta,
-                                            s.distance_m, head, rot, speech, s.level_db))
+                    src = _source_rel(s.name, s.role, s.azimuth_deg, theta,
+                                      s.distance_m, head, rot, speech, s.level_db)
                     locs.append(("sources", i))
+                srcs.append(dataclasses.replace(src, **dkw) if dkw else src)
             label = "_".join(f"{s.name}" for s in srcs)
             return [SceneSpec(0, label, tuple(srcs), _locs=tuple(locs))]
         st = self.study
@@ -1209,6 +1261,11 @@ class Scenario(_Section):
                                          head, rot, self.speech.target, st.target_level_db)
                     interf = _source_rel("interferer", "interferer", iaz, ith, i_dist, head,
                                          rot, self.speech.interferer, st.interferer_level_db)
+                    if st.source_directivity != "omni":     # both face the head
+                        target = dataclasses.replace(target,
+                                                     directivity=st.source_directivity)
+                        interf = dataclasses.replace(interf,
+                                                     directivity=st.source_directivity)
                     label = f"t{taz:03g}_i{iaz:03g}_th{ith:g}"
                     out.append(SceneSpec(
                         k, label, (target, interf), target_azimuth_deg=taz,
@@ -1244,7 +1301,8 @@ class SceneSource:
 
     ``position_m`` is in room coordinates; ``azimuth_deg``, ``theta_deg`` and
     ``distance_m`` give its direction (from the head towards the source) and distance
-    in the head frame.
+    in the head frame. ``directivity`` is the source's pattern and ``facing`` its
+    on-axis direction in the room frame (None: pointing at the head centre).
     """
 
     name: str
@@ -1255,6 +1313,8 @@ class SceneSource:
     distance_m: float
     speech: str
     level_db: float = 0.0
+    directivity: str = "omni"               # pattern (sim.room.DIRECTIVITY_PATTERNS)
+    facing: tuple | None = None             # room-frame unit vector; None: the head centre
 
     @property
     def direction(self) -> Directions:

@@ -19,6 +19,11 @@ Seeds (all derived with :func:`sim.scenario.derive_seed`, stable across processe
   every scene, so the microphones' mismatch is a property of the array, not of the
   scene;
 * room (diffuse tail): ``seed`` itself, passed to ``HeadRoom``.
+
+Source directivity: a source's ``directivity`` pattern (scenario ``sources[i].directivity``
+or ``study.source_directivity``) becomes a :class:`sim.room.SourceDirectivity` facing the
+head centre (or the given room-frame direction); omni sources call ``room.rir(position)``
+exactly as without directivity.
 """
 
 from __future__ import annotations
@@ -29,11 +34,12 @@ from sim.head.freefield import FreeFieldArray
 from sim.head.sofa import SofaHead
 from sim.head.sphere import RigidSphereHead, default_mic_directions
 from sim.mix import Mixture, mix
-from sim.room import HeadRoom
+from sim.room import HeadRoom, SourceDirectivity
 from sim.scenario import HeadConfig, Scenario, SceneSpec, derive_seed
 from sim.speech import speech_signal
 
-__all__ = ["build_head", "build_room", "scene_rirs", "simulate_scene", "speech_seed"]
+__all__ = ["build_head", "build_room", "scene_rirs", "simulate_scene", "source_directivity",
+           "speech_seed"]
 
 
 def build_head(cfg, fs: int | None = None):
@@ -101,12 +107,31 @@ def scene_rirs(scenario: Scenario, scene: SceneSpec, room) -> dict[str, np.ndarr
     """The (N, T) RIR of every source of ``scene`` (room coordinates), by name."""
     out = {}
     for src in scene.sources:
-        h = np.asarray(room.rir(np.asarray(src.position_m, dtype=float)), dtype=float)
+        pos = np.asarray(src.position_m, dtype=float)
+        h = np.asarray(room.rir(pos, **_directivity_kw(src, room)), dtype=float)
         if h.ndim != 2:
             raise ValueError(f"room.rir returned shape {h.shape} for {src.name!r}; "
                              "expected (N, T)")
         out[src.name] = h
     return out
+
+
+def source_directivity(src, head_position) -> SourceDirectivity | None:
+    """The :class:`sim.room.SourceDirectivity` of a scene source (None: omni); a source
+    without an explicit ``facing`` points at ``head_position``."""
+    pattern = getattr(src, "directivity", "omni")
+    if pattern == "omni":
+        return None
+    if src.facing is None:
+        return SourceDirectivity.towards(pattern, src.position_m, head_position)
+    return SourceDirectivity(pattern, tuple(src.facing))
+
+
+def _directivity_kw(src, room) -> dict:
+    # omni: call room.rir(position) exactly as before (any room object works)
+    if getattr(src, "directivity", "omni") == "omni":
+        return {}
+    return {"directivity": source_directivity(src, room.head_position)}
 
 
 def speech_seed(scenario: Scenario, source_name: str) -> int:
