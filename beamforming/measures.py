@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from beamforming.rlsfi import gram
 from sim.geometry import Directions, sphere_grid
 from sim.head.base import check_freqs
 
-__all__ = ["beampattern", "white_noise_gain", "directivity_index", "look_transfer"]
+__all__ = ["beampattern", "white_noise_gain", "directivity_index", "diffuse_matrix",
+           "look_transfer"]
 
 
 def _weights(weights, F=None, N=None) -> np.ndarray:
@@ -93,8 +95,37 @@ def white_noise_gain(weights, head, freqs_hz, look: Directions, d=None) -> np.nd
         return 10 * np.log10(num / den)
 
 
+def _check_di_grid(grid: Directions | None) -> Directions:
+    grid = sphere_grid(5.0) if grid is None else grid
+    if grid.weights is None:
+        raise ValueError("the DI grid needs quadrature weights (e.g. sphere_grid(5))")
+    if not np.isclose(grid.weights.sum(), 4 * np.pi, rtol=1e-6):
+        raise ValueError(f"the DI grid's quadrature weights sum to {grid.weights.sum():.6g}, "
+                         "not 4 pi: use a full-sphere grid")
+    return grid
+
+
+def diffuse_matrix(transfer, grid: Directions) -> np.ndarray:
+    """Diffuse-field matrix ``C(f) = (1/4pi) sum_m q_m conj(H_m) H_m^T``, (F, N, N).
+
+    With it the sphere average of the beampattern power is ``w^H C w`` per frequency,
+    so the DI of any number of designs on one grid costs one N x N quadratic form each
+    instead of a full (F, M) beampattern per design (pass it as ``diffuse=`` to
+    :func:`directivity_index`).
+
+    Parameters
+    ----------
+    transfer : ndarray, complex, shape (F, M, N)
+        ``head.transfer(freqs_hz, grid)``.
+    grid : Directions
+        Full-sphere quadrature grid (weights summing to 4 pi).
+    """
+    q = _check_di_grid(grid).weights
+    return gram(np.asarray(transfer) * np.sqrt(q)[None, :, None]) / (4 * np.pi)
+
+
 def directivity_index(weights, head, freqs_hz, look: Directions, grid: Directions | None = None,
-                      transfer=None, d=None) -> np.ndarray:
+                      transfer=None, d=None, diffuse=None) -> np.ndarray:
     """Directivity index in dB, shape (F,).
 
     ``DI = |B(look)|^2 / ((1 / 4 pi) sum_m q_m |B_m|^2)`` with ``B = H w`` the
@@ -116,20 +147,20 @@ def directivity_index(weights, head, freqs_hz, look: Directions, grid: Direction
         Precomputed ``head.transfer(freqs_hz, grid)``.
     d : ndarray, shape (F, N), optional
         Precomputed look-direction transfer.
+    diffuse : ndarray, shape (F, N, N), optional
+        Precomputed :func:`diffuse_matrix` of the grid; then neither ``grid`` nor
+        ``transfer`` is used.
     """
     f = check_freqs(freqs_hz)
-    grid = sphere_grid(5.0) if grid is None else grid
-    if grid.weights is None:
-        raise ValueError("the DI grid needs quadrature weights (e.g. sphere_grid(5))")
-    q = grid.weights
-    if not np.isclose(q.sum(), 4 * np.pi, rtol=1e-6):
-        raise ValueError(f"the DI grid's quadrature weights sum to {q.sum():.6g}, "
-                         "not 4 pi: use a full-sphere grid")
-    B = beampattern(weights, head, f, grid, transfer)
     if d is None:
         d = look_transfer(head, f, look)
     w = _weights(weights, f.size, np.asarray(d).shape[1])
     num = np.abs(np.sum(np.asarray(d) * w, axis=1)) ** 2
-    den = (np.abs(B) ** 2 @ q) / (4 * np.pi)
+    if diffuse is None:
+        grid = _check_di_grid(grid)
+        B = beampattern(w, head, f, grid, transfer)
+        den = (np.abs(B) ** 2 @ grid.weights) / (4 * np.pi)
+    else:
+        den = np.einsum("fn,fnk,fk->f", w.conj(), np.asarray(diffuse), w).real
     with np.errstate(divide="ignore", invalid="ignore"):
         return 10 * np.log10(num / den)

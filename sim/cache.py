@@ -61,7 +61,6 @@ __all__ = [
     "CACHE_FORMAT_VERSION",
     "Cache",
     "CacheStats",
-    "NullCache",
     "canonical",
     "code_fingerprint",
     "default_cache_dir",
@@ -392,8 +391,3 @@ class Cache:
             except OSError:
                 pass
         return n
-
-
-def NullCache() -> Cache:
-    """A disabled cache (computes every time)."""
-    return Cache(enabled=False)

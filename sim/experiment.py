@@ -64,10 +64,10 @@ from scipy.signal import hilbert, oaconvolve
 
 from beamforming.beamformer import design_beamformer, design_grid
 from beamforming.fir import fir_freqs
-from beamforming.measures import white_noise_gain
-from beamforming.rlsfi import gram
+from beamforming.measures import diffuse_matrix, directivity_index, white_noise_gain
 from sim.cache import Cache, code_fingerprint, key_of
 from sim.geometry import Directions, sphere_grid
+from sim.head.base import frontmost_mic
 from sim.metrics import FwSegSnrReference, pesq_wb, stoi
 from sim.mix import mismatch_gains
 from sim.report import summary_table, write_report
@@ -88,9 +88,7 @@ __all__ = [
     "column",
     "design_beamformer_cached",
     "design_beamformers",
-    "diffuse_matrix",
     "direction_key",
-    "directivity_index_fast",
     "dry_signals",
     "effective_response",
     "evaluate_scene",
@@ -127,18 +125,6 @@ def channel_name(dim: str) -> str:
 # =====================================================================================
 # signal building blocks
 # =====================================================================================
-def frontmost_mic(head) -> int:
-    """Index of the microphone nearest the facing direction +y of the head frame.
-
-    The microphone whose position vector has the largest cosine with +y (ties: the
-    lowest index). For the default head that is microphone 0 (forehead).
-    """
-    pos = np.asarray(head.mic_positions, dtype=float)
-    norm = np.linalg.norm(pos, axis=1)
-    cos = np.where(norm > 0, pos[:, 1] / np.where(norm > 0, norm, 1.0), -np.inf)
-    return int(np.argmax(np.round(cos, 12)))
-
-
 def effective_response(rir: np.ndarray, fir: np.ndarray) -> np.ndarray:
     """Single-channel response ``sum_n rir_n * fir_n`` of a source through a beamformer.
 
@@ -159,14 +145,9 @@ def effective_response(rir: np.ndarray, fir: np.ndarray) -> np.ndarray:
     if r.shape[0] != h.shape[0]:
         raise ValueError(f"RIR has {r.shape[0]} channels but the beamformer {h.shape[0]}")
     n = r.shape[1] + h.shape[1] - 1
-    nfft = _next_fast_len(n)
+    nfft = next_fast_len(int(n), real=True)
     spec = np.einsum("nk,nk->k", np.fft.rfft(r, nfft, axis=1), np.fft.rfft(h, nfft, axis=1))
     return np.fft.irfft(spec, nfft)[:n]
-
-
-def _next_fast_len(n: int) -> int:
-
-    return next_fast_len(int(n), real=True)
 
 
 def render(dry: np.ndarray, response: np.ndarray, n_samples: int | None = None) -> np.ndarray:
@@ -349,29 +330,6 @@ class TransferMemo:
         return self.cmemo[k]
 
 
-def diffuse_matrix(G: np.ndarray, grid: Directions) -> np.ndarray:
-    """Diffuse-field matrix ``C(f) = (1/4pi) sum_m q_m conj(H_m) H_m^T``, (F, N, N).
-
-    With it the sphere average of the beampattern power is ``w^H C w`` per frequency,
-    so the DI of any number of designs on one grid costs one N x N quadratic form each
-    instead of a full beampattern (F, M) per design.
-    """
-
-    q = np.asarray(grid.weights, float)
-    return gram(np.asarray(G) * np.sqrt(q)[None, :, None]) / (4 * np.pi)
-
-
-def directivity_index_fast(weights: np.ndarray, d: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """DI in dB, ``|d^T w|^2 / (w^H C w)``: identical to
-    :func:`beamforming.measures.directivity_index` with the grid of ``C``
-    (see :func:`diffuse_matrix`), to rounding."""
-    w = np.asarray(weights)
-    num = np.abs(np.sum(d * w, axis=1)) ** 2
-    den = np.einsum("fn,fnk,fk->f", w.conj(), C, w).real
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return 10 * np.log10(num / den)
-
-
 def design_beamformer_cached(head, look: Directions, dim: str, *, fs: float, length: int = 1024,
                              wng_db: float = -20.0, beamwidth_deg: float = 20.0,
                              grid_step_deg: float = 5.0, cache: Cache | None = None,
@@ -407,7 +365,8 @@ def design_beamformer_cached(head, look: Directions, dim: str, *, fs: float, len
         dig = _di_grid(head, grid_step_deg)
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
-            di = directivity_index_fast(weights, dl, transfer.diffuse(freqs, dig))
+            di = directivity_index(weights, head, freqs, look, d=dl,
+                                   diffuse=transfer.diffuse(freqs, dig))
             wng = white_noise_gain(weights, head, freqs, look)
         ok = np.ones(freqs.size, bool) if des.wng_feasible is None else des.wng_feasible
         return {"weights": weights, "fir": fir, "wng_db": wng, "di_db": di,

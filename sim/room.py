@@ -131,7 +131,7 @@ from sim.checks import sampling_rate
 from sim.geometry import DEFAULT_FS, SPEED_OF_SOUND, Directions, fibonacci_grid
 
 __all__ = ["HeadRoom", "SourceDirectivity", "DIRECTIVITY_PATTERNS", "DEFAULT_DIMENSIONS",
-           "DEFAULT_HEAD_POSITION", "DEFAULT_T60", "SHOEBOX_WALLS", "schroeder_t60"]
+           "DEFAULT_HEAD_POSITION", "DEFAULT_T60", "SHOEBOX_WALLS"]
 
 #: The default lab room (6 m x 5 m x 3 m, 90 m^3, a plausible small lab).
 DEFAULT_DIMENSIONS = (6.0, 5.0, 3.0)
@@ -151,30 +151,6 @@ _ALPHA_MIN = 0.01       # smallest absorption offered for a target T60 (longer i
 
 def _pow2(x: float) -> int:
     return int(2 ** max(5, round(math.log2(max(x, 1.0)))))
-
-
-def schroeder_t60(h, fs, band=None, decay=(-5.0, -25.0), octave_bands=None):
-    """Reverberation time from Schroeder backward integration (a line fit on the EDC).
-
-    ``decay=(-5, -25)`` is T20, ``(-5, -35)`` T30; the fitted slope is extrapolated to
-    60 dB. ``band``: an octave-band centre in Hz (a 4th-order Butterworth band-pass,
-    zero phase) or None (broadband). Independent of pra's own ``measure_rt60``.
-    """
-    from scipy.signal import butter, sosfiltfilt
-    h = np.asarray(h, dtype=float)
-    if band is not None:
-        lo, hi = band / np.sqrt(2), min(band * np.sqrt(2), 0.49 * fs)
-        sos = butter(4, [lo, hi], btype="bandpass", fs=fs, output="sos")
-        h = sosfiltfilt(sos, h)
-    e = np.cumsum(h[::-1] ** 2)[::-1]
-    edc = 10 * np.log10(e / e[0] + 1e-300)
-    i0 = np.argmax(edc <= decay[0])
-    i1 = np.argmax(edc <= decay[1])
-    if i1 <= i0:
-        raise ValueError("the decay does not reach the requested range")
-    t = np.arange(i0, i1) / fs
-    slope = np.polyfit(t, edc[i0:i1], 1)[0]
-    return -60.0 / slope
 
 
 #: First-order source patterns g = a + (1 - a) cos: name -> a.

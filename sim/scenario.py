@@ -47,7 +47,8 @@ from sim.speech import builtin_voices, speech_files
 
 __all__ = [
     "ScenarioError", "Scenario", "RoomConfig", "HeadConfig", "MismatchConfig",
-    "SourceConfig", "DirectivityConfig", "DIRECTIVITY_PATTERNS", "SpeechConfig", "StudyConfig", "BeamformerConfig",
+    "SourceConfig", "DirectivityConfig", "DIRECTIVITY_PATTERNS", "SpeechConfig", "StudyConfig",
+    "BeamformerConfig",
     "Distribution", "MonteCarloConfig", "MCTargetConfig", "MCInterferersConfig", "MCRoomConfig",
     "SceneSource", "SceneSpec", "load_scenario", "parse_scenario", "derive_seed",
     "WALLS", "OCTAVE_BANDS_HZ", "SOURCE_WALL_MARGIN_M", "CLEARANCE_M", "MIN_ABSORPTION", "DEFAULT_HEAD_RADIUS_M",

@@ -182,3 +182,19 @@ def test_design_grid_limited_to_a_measured_head_coverage():
     assert design_grid("2d").n == 2522
     with pytest.raises(ValueError, match="covers no direction"):
         design_grid("1d", type("Low", (), {"covered": lambda self, d: d.theta > 3.0})())
+
+
+def test_directivity_index_from_diffuse_matrix_equals_grid_sum():
+    """The N x N diffuse-field shortcut (w^H C w) and the beampattern summed over the
+    quadrature grid are the same sphere average, so the two DIs agree to rounding."""
+    from beamforming.measures import diffuse_matrix
+
+    head = default_head()
+    f = np.array([300.0, 1000.0, 3000.0])
+    grid = sphere_grid(10.0)
+    look = Directions.from_degrees(90.0, 90.0)
+    w = np.random.default_rng(7).standard_normal((3, 12)) + 1j
+    H = head.transfer(f, grid)
+    di_grid = directivity_index(w, head, f, look, grid=grid, transfer=H)
+    di_fast = directivity_index(w, head, f, look, diffuse=diffuse_matrix(H, grid))
+    np.testing.assert_allclose(di_fast, di_grid, atol=1e-9)

@@ -26,9 +26,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from sim.geometry import Directions
+from sim.geometry import FRONT, Directions
 
-__all__ = ["HeadModel", "check_freqs", "check_distance"]
+__all__ = ["HeadModel", "check_freqs", "check_distance", "nearest_mic", "frontmost_mic"]
 
 
 @runtime_checkable
@@ -83,3 +83,18 @@ def check_distance(distance, n_directions: int, *, minimum: float = 0.0) -> np.n
             f"(got minimum {np.min(r):g} m)"
         )
     return r
+
+
+def nearest_mic(head, direction: Directions) -> int:
+    """Index of the microphone whose position (seen from the head centre) is nearest in
+    angle to ``direction`` (length 1); ties go to the lowest index."""
+    pos = np.asarray(head.mic_positions, dtype=float)
+    norm = np.linalg.norm(pos, axis=1)
+    cos = np.where(norm > 0, pos @ direction.vectors[0] / np.where(norm > 0, norm, 1.0), -np.inf)
+    return int(np.argmax(np.round(cos, 12)))
+
+
+def frontmost_mic(head) -> int:
+    """Index of the microphone nearest the facing direction +y of the head frame (the
+    study's input microphone); microphone 0 (forehead) for the default head."""
+    return nearest_mic(head, FRONT)

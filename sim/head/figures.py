@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.geometry import FRONT, Directions, great_circle_angle, ring_grid
+from sim.geometry import Directions, ring_grid
+from sim.head.base import frontmost_mic, nearest_mic
 
 __all__ = ["plot_head_layout", "plot_transfer_magnitude", "frontmost_mic", "leftmost_mic"]
 
@@ -20,17 +21,9 @@ def _mpl():
     return plt
 
 
-def frontmost_mic(head) -> int:
-    """Index of the microphone nearest to the facing direction (+y)."""
-    d = Directions.from_vectors(head.mic_positions)
-    return int(np.argmin(great_circle_angle(d, FRONT)[:, 0]))
-
-
 def leftmost_mic(head) -> int:
     """Index of the microphone nearest to the left side (-x, phi = 180 deg)."""
-    d = Directions.from_vectors(head.mic_positions)
-    left = Directions.from_degrees([180.0], [90.0])
-    return int(np.argmin(great_circle_angle(d, left)[:, 0]))
+    return nearest_mic(head, Directions.from_degrees([180.0], [90.0]))
 
 
 def plot_head_layout(head, path) -> Path:
