@@ -47,7 +47,6 @@ by sample (the beamformer's modelling delay, ``L/2``, is common to both).
 
 from __future__ import annotations
 
-import math
 import os
 import time
 import warnings
@@ -68,7 +67,7 @@ from beamforming.measures import diffuse_matrix, directivity_index, white_noise_
 from sim.cache import Cache, code_fingerprint, key_of
 from sim.geometry import Directions, sphere_grid
 from sim.head.base import frontmost_mic
-from sim.metrics import FwSegSnrReference, pesq_wb, stoi
+from sim.metrics import FwSegSnrReference, SiSdrReference, pesq_wb, stoi
 from sim.mix import mismatch_gains
 from sim.report import summary_table, write_report
 from sim.room import SourceDirectivity
@@ -180,9 +179,9 @@ class TargetScorer:
     """All metrics of many processed signals against one target reference.
 
     The fwSegSNR reference analysis and the SI-SDR reference statistics are computed
-    once; :meth:`score` then costs one STFT (fwSegSNR) and three dot products
-    (SI-SDR) per processed signal. SI-SDR equals :func:`sim.metrics.si_sdr`
-    (Le Roux et al. 2019, mean removal, no truncation) to rounding.
+    once (:class:`sim.metrics.FwSegSnrReference`, :class:`sim.metrics.SiSdrReference`);
+    :meth:`score` then costs one STFT (fwSegSNR) and two dot products (SI-SDR) per
+    processed signal.
     """
 
     def __init__(self, reference: np.ndarray, fs: float, metrics: Sequence[str] = DEFAULT_METRICS):
@@ -196,26 +195,11 @@ class TargetScorer:
         if "fwsegsnr" in self.metrics:
             self._fw = FwSegSnrReference(self.reference, self.fs)
         if "si_sdr" in self.metrics:
-            s = self.reference - self.reference.mean()
-            self._s = s
-            self._ss = float(np.dot(s, s))
-            if self._ss == 0:
-                raise ValueError("the target reference is constant; SI-SDR is undefined")
+            self._si = SiSdrReference(self.reference)
 
     def si_sdr(self, estimate: np.ndarray) -> float:
-        e = np.asarray(estimate, dtype=float)
-        if e.shape != self.reference.shape:
-            raise ValueError("estimate and reference must have the same length")
-        es = float(np.dot(e, self._s))               # = <e - mean(e), s>, since sum(s) = 0
-        ee = float(np.dot(e, e)) - e.size * float(e.mean()) ** 2
-        alpha = es / self._ss
-        num = alpha * alpha * self._ss
-        den = ee - num
-        if num == 0.0:
-            return float("-inf")
-        if den <= 0.0:
-            return float("inf")
-        return float(10.0 * math.log10(num / den))
+        """SI-SDR of ``estimate`` against the target reference, dB."""
+        return self._si.score(estimate)
 
     def score(self, processed: np.ndarray) -> dict[str, float]:
         """``{metric: value}`` for one processed signal (same length as the reference)."""

@@ -30,6 +30,7 @@ __all__ = [
     "FWSEG_MIN_DB",
     "FWSEG_MAX_DB",
     "FwSegSnrReference",
+    "SiSdrReference",
     "fwsegsnr",
     "fwsegsnr_frames",
     "fwsegsnr_params",
@@ -398,6 +399,43 @@ def fwsegsnr(reference, processed, fs) -> float:
 # ----------------------------------------------------------------------------
 # SI-SDR
 # ----------------------------------------------------------------------------
+class SiSdrReference:
+    """SI-SDR of many estimates against one reference (the reference statistics once).
+
+    :meth:`score` equals :func:`si_sdr` to rounding and costs two dot products per
+    estimate, using ``<s_hat - mean(s_hat), s> = <s_hat, s>`` for the zero-mean
+    reference ``s`` and ``||s_hat - mean||^2 = ||s_hat||^2 - T mean^2``.
+
+    Parameters
+    ----------
+    reference : array_like, shape (T,)
+        Reference (target) signal.
+    """
+
+    def __init__(self, reference):
+        s = _as_signal(reference, "reference")
+        self._s = s - s.mean()
+        self._ss = float(np.dot(self._s, self._s))
+        if self._ss == 0.0:
+            raise ValueError("reference is constant (zero after mean removal); "
+                             "SI-SDR is undefined")
+
+    def score(self, estimate) -> float:
+        """SI-SDR in dB of ``estimate`` (shape (T,), same length as the reference)."""
+        e = _as_signal(estimate, "estimate")
+        _check_same_length(self._s, e, ("reference", "estimate"))
+        es = float(np.dot(e, self._s))
+        ee = float(np.dot(e, e)) - e.size * float(e.mean()) ** 2
+        alpha = es / self._ss
+        num = alpha * alpha * self._ss
+        den = ee - num
+        if num == 0.0:
+            return float("-inf")
+        if den <= 0.0:
+            return float("inf")
+        return float(10.0 * math.log10(num / den))
+
+
 def si_sdr(reference, estimate) -> float:
     """Scale-invariant signal-to-distortion ratio, dB.
 

@@ -11,6 +11,7 @@ import pytest
 from sim import metrics
 from sim.metrics import (
     FwSegSnrReference,
+    SiSdrReference,
     fwsegsnr,
     fwsegsnr_frames,
     pesq_wb,
@@ -405,3 +406,16 @@ def test_stoi_errors(clean3):
         stoi(clean3, clean3[:-1], FS)
     with pytest.raises(ValueError):
         stoi(clean3, clean3, -1)
+
+
+def test_si_sdr_reference_equals_si_sdr():
+    """The precomputed-reference form (two dot products per estimate) is the same
+    quantity as the textbook form of si_sdr, for estimates with an offset too."""
+    rng = np.random.default_rng(11)
+    s = rng.standard_normal(4000) + 0.3
+    ref = SiSdrReference(s)
+    for k in range(5):
+        est = 0.7 * s + (0.2 + 0.3 * k) * rng.standard_normal(s.size) - 0.5
+        assert ref.score(est) == pytest.approx(si_sdr(s, est), abs=1e-9)
+    with pytest.raises(ValueError, match="same length"):
+        ref.score(s[:-1])
