@@ -59,7 +59,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from scipy.fft import next_fast_len
-from scipy.signal import hilbert, oaconvolve
+from scipy.signal import oaconvolve
 
 from beamforming.beamformer import design_beamformer, design_grid
 from beamforming.fir import fir_freqs
@@ -68,7 +68,7 @@ from sim.cache import Cache, code_fingerprint, key_of
 from sim.geometry import Directions, sphere_grid
 from sim.head.base import frontmost_mic
 from sim.metrics import FwSegSnrReference, SiSdrReference, pesq_wb, stoi
-from sim.mix import mismatch_gains
+from sim.mix import apply_mic_gains, mismatch_gains
 from sim.report import summary_table, write_report
 from sim.room import SourceDirectivity
 from sim.scenario import derive_seed, load_scenario
@@ -674,12 +674,7 @@ def apply_mismatch(rirs: Mapping, n_mics: int, mismatch, seed: int) -> dict:
     if gains is None:
         return dict(rirs)
 
-    g, ph = np.abs(gains)[:, None], np.angle(gains)[:, None]
-    out = {}
-    for k, r in rirs.items():
-        r = np.asarray(r, float)
-        out[k] = g * r if np.all(ph == 0) else g * (r * np.cos(ph) - hilbert(r, axis=1).imag * np.sin(ph))
-    return out
+    return {k: apply_mic_gains(np.asarray(r, float), gains) for k, r in rirs.items()}
 
 
 # -- the parallel engine ------------------------------------------------------------

@@ -43,7 +43,7 @@ from scipy.signal import hilbert, oaconvolve
 
 from sim.checks import sampling_rate
 
-__all__ = ["Mixture", "mix", "mismatch_gains", "write_wav"]
+__all__ = ["Mixture", "mix", "mismatch_gains", "apply_mic_gains", "write_wav"]
 
 
 @dataclass(eq=False)
@@ -139,7 +139,9 @@ def mismatch_gains(n_mics: int, mismatch, seed: int = 0) -> np.ndarray | None:
     return 10.0 ** (gain_db / 20.0) * np.exp(1j * np.deg2rad(phase_deg))
 
 
-def _apply_gains(x: np.ndarray, gains: np.ndarray) -> np.ndarray:
+def apply_mic_gains(x: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """Per-microphone complex gains (N,) applied to real signals (N, T): the magnitude
+    as a factor, the phase as a constant phase shift via the analytic signal."""
     g = np.abs(gains)[:, None]
     p = np.angle(gains)[:, None]
     if np.all(p == 0):
@@ -219,7 +221,7 @@ def mix(dry: Mapping[str, np.ndarray], rirs: Mapping[str, np.ndarray], fs: int,
         out = np.zeros((n_mics, T))
         out[:, :img.shape[1]] = img
         if gains is not None:
-            out = _apply_gains(out, gains)
+            out = apply_mic_gains(out, gains)
         images[name] = out
     clean = np.zeros((n_mics, T))
     for img in images.values():
