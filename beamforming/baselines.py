@@ -35,7 +35,7 @@ def free_field_model(head) -> FreeFieldArray:
 
 
 @register("das", description="delay-and-sum matched to the head, conj(d)/||d||^2 "
-          "(largest WNG)")
+          "(largest WNG)", label="Delay-and-sum", colour="tab:green")
 def _das(head, freqs_hz, look, *, transfer):
     return das_weights(look_transfer(head, freqs_hz, look))
 
@@ -44,7 +44,8 @@ _RLSFI_2D = method_params("rlsfi_2d")
 
 
 @register("rlsfi_2d_freefield", description="2-D RLSFI designed in free field (no head) "
-          "at the same microphone positions, applied to the head")
+          "at the same microphone positions, applied to the head",
+          label="RLSFI 2-D free-field design", colour="tab:orange")
 def _rlsfi_2d_freefield(head, freqs_hz, look, *, transfer,
                         wng_db: float = _RLSFI_2D["wng_db"],
                         beamwidth_deg: float = _RLSFI_2D["beamwidth_deg"],

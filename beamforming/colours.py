@@ -1,20 +1,47 @@
-"""One colour per channel (``"input"`` and every method of :data:`beamforming.METHODS`)
-across every figure of the project: the design CLI, the polynomial reports, the study,
-the motion, robustness and batch reports all read it from here.
+"""How a channel is shown: one colour and one label per channel (``"input"`` and every
+method of :data:`beamforming.METHODS`) across every figure and table of the project.
 
-A new method registers its colour here too (``tests/test_colours.py`` checks that every
-registered method has one and that no two channels share one).
+A method's colour and label are registered with it (``@register(..., label=...,
+colour=...)`` in :mod:`beamforming.registry`); only the input channel's live here.
+:data:`METHOD_COLOURS` and :data:`LABELS` are live read-only views of the registry, so a
+method registered later (a plugin's) is in them too.
 """
 
 from __future__ import annotations
 
-__all__ = ["METHOD_COLOURS", "method_colour"]
+from collections.abc import Iterator, Mapping
 
-#: Matplotlib colour of each channel; ``"input"`` is the frontmost microphone.
-METHOD_COLOURS = {"input": "0.6", "rlsfi_1d": "tab:blue", "rlsfi_2d": "tab:red",
-                  "das": "tab:green", "rlsfi_2d_freefield": "tab:orange",
-                  "mvdr_superdirective": "tab:purple", "lcmv": "tab:brown",
-                  "mvdr_oracle": "k", "rlsfip_1d": "tab:cyan", "rlsfip_2d": "tab:olive"}
+from beamforming.registry import INPUT_COLOUR, METHODS
+
+__all__ = ["METHOD_COLOURS", "LABELS", "INPUT_LABEL", "method_colour", "method_label"]
+
+#: Display name of the input channel.
+INPUT_LABEL = "Input"
+
+
+class _ChannelView(Mapping):
+    """``{channel: attribute}`` read from the registry at each access."""
+
+    def __init__(self, attribute: str, input_value: str):
+        self._attribute, self._input = attribute, input_value
+
+    def __getitem__(self, name: str) -> str:
+        if name == "input":
+            return self._input
+        return getattr(METHODS[name], self._attribute)
+
+    def __iter__(self) -> Iterator[str]:
+        yield "input"
+        yield from METHODS
+
+    def __len__(self) -> int:
+        return 1 + len(METHODS)
+
+
+#: Matplotlib colour of each channel (live view of the registry).
+METHOD_COLOURS: Mapping[str, str] = _ChannelView("colour", INPUT_COLOUR)
+#: Display name of each channel (live view of the registry).
+LABELS: Mapping[str, str] = _ChannelView("label", INPUT_LABEL)
 
 
 def method_colour(name: str) -> str:
@@ -23,10 +50,16 @@ def method_colour(name: str) -> str:
     Raises
     ------
     ValueError
-        When ``name`` has no colour (add it to :data:`METHOD_COLOURS`).
+        When ``name`` is neither (register the method, or load its plugin, first).
     """
     try:
         return METHOD_COLOURS[name]
     except KeyError:
-        raise ValueError(f"method {name!r} has no colour: add it to METHOD_COLOURS in "
-                         f"beamforming/colours.py (known: {', '.join(METHOD_COLOURS)})") from None
+        raise ValueError(f"method {name!r} is not registered, so it has no colour; pass "
+                         f"one of {', '.join(METHOD_COLOURS)}") from None
+
+
+def method_label(name: str) -> str:
+    """The display name of channel ``name``; an unregistered name shows as itself
+    (e.g. a column of an old results file)."""
+    return LABELS.get(name, name)

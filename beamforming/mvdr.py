@@ -191,7 +191,8 @@ def _diffuse(head, freqs_hz, transfer, grid_step_deg):
 
 
 @register("mvdr_superdirective", description="superdirective MVDR: largest DI in the head's "
-          "diffuse field under the WNG bound")
+          "diffuse field under the WNG bound", label="Superdirective MVDR",
+          colour="tab:purple")
 def _superdirective(head, freqs_hz, look, *, transfer, wng_db: float | None = -20.0,
                     grid_step_deg: float = 5.0):
     d = look_transfer(head, freqs_hz, look)
@@ -201,7 +202,8 @@ def _superdirective(head, freqs_hz, look, *, transfer, wng_db: float | None = -2
 
 @register("lcmv", description="LCMV: distortionless, nulls towards known interferer "
           "directions, least diffuse-field power under the WNG bound",
-          scene_params=("null_directions_deg",))
+          scene_params=("null_directions_deg",), label="LCMV (nulls on interferers)",
+          colour="tab:brown")
 def _lcmv(head, freqs_hz, look, *, transfer, null_directions_deg=((270.0, 90.0),),
           wng_db: float | None = -20.0, grid_step_deg: float = 5.0):
     nd = null_directions(null_directions_deg, look)
@@ -216,7 +218,7 @@ def _lcmv(head, freqs_hz, look, *, transfer, null_directions_deg=((270.0, 90.0),
 
 @register("mvdr_oracle", kind="oracle", description="oracle MVDR from the scene's true "
           "interference-plus-reverberation cross-spectra (an upper bound, not a fixed design)",
-          scene_params=("noise_csd",))
+          scene_params=("noise_csd",), label="Oracle MVDR (upper bound)", colour="k")
 def _oracle(head, freqs_hz, look, *, transfer, noise_csd=None, wng_db: float | None = None):
     # noise_csd[f] = E[x x^H] (F, N, N) of the microphone signals x that are not the
     # target; the output power of Y = x^T w is w^H conj(E[x x^H]) w, hence the conj.

@@ -133,7 +133,8 @@ def design_of(method: str, head, freqs_hz, transfer, **params):
 
 
 @register("rlsfip_1d", description="polynomial RLSFI on the horizontal ring, steered over "
-          "0..180 deg from one design (Barfuss et al., RLSFIP)")
+          "0..180 deg from one design (Barfuss et al., RLSFIP)", label="RLSFIP 1-D",
+          colour="tab:cyan", plane="horizontal")
 def _rlsfip_1d(head, freqs_hz, look, *, transfer, wng_db: float = _RLSFI_1D["wng_db"],
                beamwidth_deg: float = _RLSFI_1D["beamwidth_deg"],
                grid_step_deg: float = _RLSFI_1D["grid_step_deg"],
@@ -146,7 +147,8 @@ def _rlsfip_1d(head, freqs_hz, look, *, transfer, wng_db: float = _RLSFI_1D["wng
 
 
 @register("rlsfip_2d", description="polynomial RLSFI on the sphere, steered in azimuth "
-          "0..180 deg and polar angle 70..110 deg from one design (WASPAA 2017)")
+          "0..180 deg and polar angle 70..110 deg from one design (WASPAA 2017)",
+          label="RLSFIP 2-D", colour="tab:olive")
 def _rlsfip_2d(head, freqs_hz, look, *, transfer, wng_db: float = _RLSFI_2D["wng_db"],
                beamwidth_deg: float = _RLSFI_2D["beamwidth_deg"],
                grid_step_deg: float = _RLSFI_2D["grid_step_deg"], order: int = 6,

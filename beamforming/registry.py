@@ -3,10 +3,16 @@
 The study, the batch runs and ``python -m beamforming.design`` reach beamformers only
 through this module, so a new method is one ``@register`` function plus its tests::
 
-    @register("das", kind="fixed", description="delay-and-sum matched to the head")
+    @register("das", kind="fixed", description="delay-and-sum matched to the head",
+              label="Delay-and-sum", colour="tab:green", plane="sphere")
     def _das(head, freqs_hz, look, *, transfer):
         ...
         return weights                         # complex (F, N)
+
+A registered :class:`Method` carries everything a runner needs: its design, its
+parameters, its label and colour in reports and figures, the plane it steers in (for
+the moving head) and the parameters a study fills per scene. A user's own method is the
+same decorator in a plugin file (``plugins:`` in a scenario, :mod:`sim.plugins`).
 
 Each design function takes ``(head, freqs_hz, look, *, transfer, **params)``; its
 keyword defaults are the method's parameters (``wng_db``, ``beamwidth_deg``, ...), read
@@ -31,13 +37,23 @@ import numpy as np
 from beamforming.beamformer import design_grid
 from beamforming.desired import desired_response
 from beamforming.rlsfi import design_rlsfi
+from sim.cache import code_fingerprint
 from sim.checks import check_freqs
 from sim.geometry import Directions
 
 __all__ = ["METHODS", "Method", "register", "design_weights", "method_params",
-           "default_transfer"]
+           "default_transfer", "method_code_hash", "KINDS", "PLANES", "INPUT_COLOUR"]
 
 KINDS = ("fixed", "oracle")
+#: Where a method's look directions live: anywhere on the sphere, or on the head's
+#: horizontal ring (at its ``plane_theta_deg``, 90 deg unless the method has that
+#: parameter).
+PLANES = ("sphere", "horizontal")
+#: Colours given, in this order, to methods registered without one (the first not taken).
+SPARE_COLOURS = ("tab:pink", "gold", "navy", "teal", "magenta", "lime", "maroon",
+                 "darkkhaki", "slateblue", "coral", "darkgreen", "deepskyblue")
+#: Colour of the input channel (the frontmost microphone), which no method may take.
+INPUT_COLOUR = "0.6"
 
 
 @dataclass(frozen=True)
@@ -59,6 +75,13 @@ class Method:
         Parameters a study fills per scene when its scenario does not set them (the
         oracle's ``noise_csd``, the LCMV's ``null_directions_deg``): such a method is
         designed once per scene.
+    label : str
+        Display name in tables, legends and reports (default: the name).
+    colour : str
+        Matplotlib colour of the method in every figure (unique among methods).
+    plane : {"sphere", "horizontal"}
+        Where its looks live: a ``"horizontal"`` design (its grid is the ring at
+        ``plane_theta_deg``) can only be steered in azimuth.
     """
 
     name: str
@@ -67,6 +90,9 @@ class Method:
     description: str
     defaults: dict = field(default_factory=dict)
     scene_params: tuple = ()
+    label: str = ""
+    colour: str = ""
+    plane: str = "sphere"
 
 
 #: Registered methods by name (iterating gives the names, in registration order).
@@ -74,15 +100,32 @@ METHODS: dict[str, Method] = {}
 
 
 def register(name: str, *, kind: str = "fixed", description: str = "",
-             scene_params: tuple = ()):
-    """Decorator: register ``fn`` as the design of method ``name`` (``scene_params``:
-    see :class:`Method`)."""
+             scene_params: tuple = (), label: str | None = None, colour: str | None = None,
+             plane: str = "sphere"):
+    """Decorator: register ``fn`` as the design of method ``name``.
+
+    ``fn(head, freqs_hz, look, *, transfer, **params) -> complex (F, N)``; the other
+    arguments are the :class:`Method` attributes (``label`` defaults to ``name``,
+    ``colour`` to the first of :data:`SPARE_COLOURS` no method has taken).
+
+    Raises
+    ------
+    ValueError
+        For a name, or a colour, that another method already has, a bad ``kind`` or
+        ``plane``, or a scene parameter that is not a keyword parameter of ``fn``.
+    """
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"a method name must be an identifier (it names output "
+                         f"columns), got {name!r}")
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    if plane not in PLANES:
+        raise ValueError(f"plane must be one of {PLANES}, got {plane!r}")
 
     def deco(fn):
         if name in METHODS:
-            raise ValueError(f"beamformer method {name!r} is registered twice")
+            raise ValueError(f"beamformer method {name!r} is registered twice (first in "
+                             f"{METHODS[name].design.__module__})")
         sig = inspect.signature(fn)
         defaults = {p.name: p.default for p in sig.parameters.values()
                     if p.kind is p.KEYWORD_ONLY and p.name != "transfer"
@@ -91,10 +134,39 @@ def register(name: str, *, kind: str = "fixed", description: str = "",
         if unknown:
             raise ValueError(f"scene parameter {unknown[0]!r} of {name!r} is not one of its "
                              "keyword parameters")
-        METHODS[name] = Method(name, fn, kind, description, defaults, tuple(scene_params))
+        METHODS[name] = Method(name, fn, kind, description, defaults, tuple(scene_params),
+                               label or name, _colour_for(name, colour), plane)
         return fn
 
     return deco
+
+
+def _colour_for(name: str, colour: str | None) -> str:
+    """``colour`` if no channel has it yet, else a ValueError; without one, a spare."""
+    taken = {m.colour.lower(): m.name for m in METHODS.values()}
+    taken[INPUT_COLOUR] = "input"
+    if colour is None:
+        free = [c for c in SPARE_COLOURS if c not in taken]
+        if not free:
+            raise ValueError(f"no spare colour left for method {name!r}: pass colour=...")
+        return free[0]
+    if not isinstance(colour, str) or not colour:
+        raise ValueError(f"colour of {name!r} must be a matplotlib colour name, got "
+                         f"{colour!r}")
+    if colour.lower() in taken:
+        raise ValueError(f"colour {colour!r} of method {name!r} is already the colour of "
+                         f"{taken[colour.lower()]!r}; pass another")
+    return colour
+
+
+def method_code_hash(name: str) -> str:
+    """SHA-256 of the source of the module that defines method ``name``'s design.
+
+    Enter it in the cache key of anything computed from the design (with the shared
+    solver modules), so that a change of the method's own code, a built-in's or a
+    plugin's, recomputes its cached designs.
+    """
+    return code_fingerprint(inspect.getmodule(_method(name).design))
 
 
 def method_params(method: str) -> dict:
@@ -187,7 +259,8 @@ def _rlsfi(dim, head, freqs_hz, look, transfer, wng_db, beamwidth_deg, grid_step
     return des.weights
 
 
-@register("rlsfi_1d", description="RLSFI on the horizontal ring (Barfuss et al. 2017, 1-D)")
+@register("rlsfi_1d", description="RLSFI on the horizontal ring (Barfuss et al. 2017, 1-D)",
+          label="RLSFI 1-D", colour="tab:blue", plane="horizontal")
 def _rlsfi_1d(head, freqs_hz, look, *, transfer, wng_db: float = -20.0,
               beamwidth_deg: float = 20.0, grid_step_deg: float = 5.0,
               plane_theta_deg: float = 90.0):
@@ -195,7 +268,8 @@ def _rlsfi_1d(head, freqs_hz, look, *, transfer, wng_db: float = -20.0,
                   grid_step_deg, plane_theta_deg)
 
 
-@register("rlsfi_2d", description="RLSFI on the whole sphere (Barfuss et al. 2017, 2-D)")
+@register("rlsfi_2d", description="RLSFI on the whole sphere (Barfuss et al. 2017, 2-D)",
+          label="RLSFI 2-D", colour="tab:red")
 def _rlsfi_2d(head, freqs_hz, look, *, transfer, wng_db: float = -20.0,
               beamwidth_deg: float = 20.0, grid_step_deg: float = 5.0):
     return _rlsfi("2d", head, freqs_hz, look, transfer, wng_db, beamwidth_deg,

@@ -1,5 +1,5 @@
 """One colour per method across all figures: every registered method (and the input
-channel) has an entry in the shared map, and no two channels share a colour."""
+channel) has a colour in the shared view of the registry, and no two share one."""
 
 import matplotlib.colors as mcolors
 import pytest
@@ -20,7 +20,7 @@ def test_colours_are_distinct_rgb():
 
 
 def test_unknown_method_names_the_map():
-    with pytest.raises(ValueError, match="no colour.*beamforming/colours.py"):
+    with pytest.raises(ValueError, match="'not_a_method' is not registered.*rlsfi_1d"):
         method_colour("not_a_method")
 
 

@@ -1,5 +1,11 @@
 """Objective speech-quality and intelligibility metrics.
 
+Registry
+--------
+METRICS, Metric, register_metric
+    Every signal metric a run can score, by name; a plugin registers its own with the
+    same decorator (:mod:`sim.metrics.registry`).
+
 Functions
 ---------
 fwsegsnr, fwsegsnr_frames, FwSegSnrReference
@@ -25,9 +31,13 @@ The input checks shared by all of them are in :mod:`sim.metrics.signals`.
 from sim.metrics.fwseg import (FWSEG_MAX_DB, FWSEG_MIN_DB, FwSegSnrReference, fwsegsnr,
                                fwsegsnr_frames, fwsegsnr_params)
 from sim.metrics.perceptual import pesq_wb, resample, stoi
+from sim.metrics.registry import METRICS, Metric, register_metric
 from sim.metrics.sisdr import SiSdrReference, si_sdr
 
 __all__ = [
+    "METRICS",
+    "Metric",
+    "register_metric",
     "FWSEG_MIN_DB",
     "FWSEG_MAX_DB",
     "FwSegSnrReference",

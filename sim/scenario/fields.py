@@ -34,7 +34,6 @@ DEFAULT_HEAD_RADIUS_M = DEFAULT_RADIUS
 DEFAULT_SOURCE_DISTANCE_M = DEFAULT_SOURCE_DISTANCE
 #: 24 ln(10) / c: Sabine's constant, s/m.
 SABINE = 24.0 * math.log(10.0) / SPEED_OF_SOUND
-METRICS = ("fwsegsnr", "si_sdr", "pesq", "stoi", "asr")
 #: Source directivity patterns (:data:`sim.radiation.spec.PATTERNS`): the first-order
 #: ones (g = a + (1 - a) cos) and the frequency-dependent cap / loudspeaker / talker /
 #: sofa.

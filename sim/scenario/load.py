@@ -9,6 +9,7 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
+from sim.plugins import import_plugins, resolve_plugin
 from sim.scenario.errors import ScenarioError, wrap
 from sim.scenario.model import Scenario
 
@@ -17,15 +18,21 @@ __all__ = ["parse_scenario", "load_scenario"]
 
 def parse_scenario(data, *, base_dir=None, source: str = "<dict>") -> Scenario:
     """Validate a scenario mapping. Relative paths resolve against ``base_dir``
-    (default: the working directory). Raises :class:`ScenarioError`."""
+    (default: the working directory). Its ``plugins`` are imported first, so that a
+    plugin that fails is one line (and the names it registers are known to the checks
+    of the methods and metrics). Raises :class:`ScenarioError`."""
     if not isinstance(data, dict):
         raise ScenarioError([("", "a scenario must be a mapping of sections (name, room, "
                               f"head, ...), got {type(data).__name__}")], source)
     bad = [k for k in data if not isinstance(k, str)]
     if bad:
         raise ScenarioError([(str(k), "keys must be strings") for k in bad], source)
+    base_dir = str(base_dir or os.getcwd())
+    plugins = data.get("plugins")
+    if isinstance(plugins, list) and all(isinstance(p, str) and p for p in plugins):
+        import_plugins([resolve_plugin(p, base_dir) for p in plugins], source=source)
     try:
-        sc = Scenario.model_validate(data, context={"base_dir": str(base_dir or os.getcwd())})
+        sc = Scenario.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
         raise wrap(exc, source, Scenario) from None
     except ScenarioError:

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Literal
-
-from pydantic import Field, PrivateAttr, field_validator, model_validator
+from pydantic import Field, PrivateAttr, ValidationInfo, field_validator, model_validator
 
 from sim.limits import MIN_FS_HZ
+from sim.metrics.registry import METRICS, RESERVED
+from sim.plugins import import_plugins, resolve_plugin
 from sim.scenario.checks import montecarlo_problems, scene_problems
-from sim.scenario.errors import Problems
-from sim.scenario.fields import METRICS, Section, sofa_sampling_rate, transcript_problem
+from sim.scenario.errors import Problems, ScenarioError, short
+from sim.scenario.fields import Section, base_dir, sofa_sampling_rate, transcript_problem
 from sim.scenario.montecarlo import MonteCarloConfig
 from sim.scenario.motion import MotionConfig, motion_problems
 from sim.scenario.robustness import RobustnessConfig
@@ -26,6 +26,8 @@ class Scenario(Section):
     name: str = Field(min_length=1)
     fs: int = Field(16000, ge=MIN_FS_HZ, le=384000)
     seed: int = Field(0, ge=0)
+    # before every field that names a method or a metric: validated (imported) first
+    plugins: tuple[str, ...] = ()
     room: RoomConfig
     head: HeadConfig
     sources: list[SourceConfig] = Field(default_factory=list)
@@ -35,18 +37,36 @@ class Scenario(Section):
     beamformer: BeamformerConfig = Field(default_factory=BeamformerConfig)
     motion: MotionConfig | None = None
     robustness: RobustnessConfig | None = None
-    metrics: list[Literal["fwsegsnr", "si_sdr", "pesq", "stoi", "asr"]] = Field(
-        default_factory=lambda: ["fwsegsnr", "si_sdr"])
+    metrics: list[str] = Field(default_factory=lambda: ["fwsegsnr", "si_sdr"])
 
     _path: str | None = PrivateAttr(None)
+
+    @field_validator("plugins", mode="before")
+    @classmethod
+    def _plugins(cls, v, info: ValidationInfo):
+        if not isinstance(v, (list, tuple)) or not all(isinstance(p, str) and p for p in v):
+            raise ValueError("must be a list of plugin files (.py, relative to the scenario) "
+                             f"or module names (got {short(v)})")
+        specs = tuple(resolve_plugin(p, base_dir(info)) for p in v)
+        try:
+            import_plugins(specs)
+        except ScenarioError as exc:
+            raise ValueError(exc.problems[0][1]) from None
+        return specs
 
     @field_validator("metrics")
     @classmethod
     def _metrics(cls, v):
+        known = (*METRICS, *RESERVED)
         if not v:
-            raise ValueError(f"must list at least one of {', '.join(METRICS)}")
+            raise ValueError(f"must list at least one of {', '.join(known)}")
         if len(set(v)) != len(v):
             raise ValueError(f"metrics must be distinct (got {v})")
+        unknown = [((i,), f"unknown metric {short(m)}; pass one of {', '.join(known)} (or "
+                    "register your own in a plugin, see 'plugins')")
+                   for i, m in enumerate(v) if m not in known]
+        if unknown:
+            raise Problems(unknown)
         return v
 
     @model_validator(mode="after")
