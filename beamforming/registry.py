@@ -125,7 +125,7 @@ def register(name: str, *, kind: str = "fixed", description: str = "",
     def deco(fn):
         if name in METHODS:
             raise ValueError(f"beamformer method {name!r} is registered twice (first in "
-                             f"{METHODS[name].design.__module__})")
+                             f"{METHODS[name].design.__module__}); give yours another name")
         sig = inspect.signature(fn)
         defaults = {p.name: p.default for p in sig.parameters.values()
                     if p.kind is p.KEYWORD_ONLY and p.name != "transfer"

@@ -53,7 +53,8 @@ def _module_name(path: Path) -> str:
 
 def _import_file(path: Path) -> str:
     if not path.is_file():
-        raise FileNotFoundError(f"no such file {str(path)!r}")
+        raise FileNotFoundError(f"no such file {str(path)!r} (a plugin path in a scenario "
+                                "is relative to the scenario file)")
     name = _module_name(path)
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)

@@ -1,14 +1,23 @@
 """Plugins and the registries they extend: a plugin file registers a method and a metric
 with the package's own decorators; failures are one line and leave nothing behind."""
 
+import os
+import re
+import subprocess
+import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from beamforming.colours import LABELS, METHOD_COLOURS, method_colour
-from beamforming.registry import METHODS, method_code_hash, register
+from beamforming.fir import fir_freqs
+from beamforming.registry import METHODS, design_weights, method_code_hash, register
 from sim import plugins
+from sim.geometry import Directions
+from sim.head import default_head
 from sim.metrics import METRICS, fwsegsnr, register_metric, si_sdr
 from sim.scenario import ScenarioError, load_scenario, parse_scenario
 
@@ -173,3 +182,93 @@ def test_scenario_unknown_names_and_bad_plugins_are_one_line(tmp_path, clean_reg
     assert str(e.value).count("\n") == 0 and "s: plugins: plugin " in str(e.value)
     with pytest.raises(ScenarioError, match="plugins: must be a list of plugin files"):
         parse_scenario({**base, "plugins": "x.py"}, source="s")
+
+
+# --- the example plugin, end to end through the study's command line -------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "plugin_study.yaml"
+
+
+def _sim_run(scenario, out, cache):
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    return subprocess.run([sys.executable, "-m", "sim.run", str(scenario), "--quick",
+                           "--out", str(out), "--cache", str(cache), "--no-progress"],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+
+
+def test_example_plugin_runs_through_sim_run_and_equals_das(tmp_path):
+    r = _sim_run(EXAMPLE, tmp_path / "out", tmp_path / "cache")
+    assert r.returncode == 0, r.stderr
+    scenes = pd.read_csv(tmp_path / "out" / "results.csv")
+    summary = pd.read_csv(tmp_path / "out" / "fwsegsnr.csv")
+    for suffix in ("db", "si_sdr_db", "level_db"):
+        for table in (scenes, summary):
+            # the plugin's delay-and-sum is the built-in one written again: same scores
+            np.testing.assert_allclose(table[f"plugin_das_{suffix}"], table[f"das_{suffix}"],
+                                       rtol=0, atol=1e-6)
+    assert np.all(np.isfinite(scenes["input_level_db"]))
+    text = (tmp_path / "out" / "metrics.md").read_text()
+    assert "Level / dB" in text and "Delay-and-sum (plugin)" in text
+
+
+def test_example_plugin_weights_and_level(clean_registries):
+    plugins.import_plugins([str(EXAMPLE.parent / "plugin_das.py")])
+    head = default_head()
+    freqs, look = fir_freqs(256, 16000)[1:], Directions.from_degrees(60, 90)
+    np.testing.assert_allclose(design_weights("plugin_das", head, freqs, look),
+                               design_weights("das", head, freqs, look), rtol=1e-12, atol=0)
+    # a full-scale sine has mean power 1/2: -3.0103 dB
+    t = np.arange(16000) / 16000
+    assert METRICS["level"].fn(None, np.sin(2 * np.pi * 1000 * t), 16000) == \
+        pytest.approx(10 * np.log10(0.5), abs=1e-9)
+    assert METRICS["level"].fn(None, np.zeros(8), 16000) == -np.inf
+
+
+def _broken_copy(tmp_path, old, new, extra=None):
+    text = EXAMPLE.read_text().replace(old, new)
+    assert text != EXAMPLE.read_text()
+    (tmp_path / "s.yaml").write_text(text)
+    if extra:
+        (tmp_path / extra[0]).write_text(extra[1])
+    return tmp_path / "s.yaml"
+
+
+@pytest.mark.parametrize("old, new, extra, expected", [
+    ("plugins: [plugin_das.py]", "plugins: [missing.py]", None,
+     "plugins: plugin '.*missing.py' failed to import: FileNotFoundError"),
+    ("plugins: [plugin_das.py]", "plugins: [dup.py]",
+     ("dup.py", "from sim.metrics import register_metric\n"
+                "register_metric('stoi', description='x')(lambda r, e, fs: 0.0)\n"),
+     "metric 'stoi' is registered twice"),
+    ("methods: [das, plugin_das]", "methods: [das, plugin_dass]", None,
+     r"beamformer.methods\[1\]: unknown beamformer method 'plugin_dass'"),
+    ("metrics: [fwsegsnr, si_sdr, level]", "metrics: [fwsegsnr, levl]", None,
+     r"metrics\[1\]: unknown metric 'levl'"),
+])
+def test_plugin_problems_are_one_line_exit_2_before_any_work(tmp_path, old, new, extra,
+                                                             expected):
+    scenario = _broken_copy(tmp_path, old, new, extra)
+    if "missing" not in new and "dup" not in new:           # keep the real plugin path
+        scenario.write_text(scenario.read_text().replace(
+            "plugins: [plugin_das.py]", f"plugins: [{EXAMPLE.parent / 'plugin_das.py'}]"))
+    r = _sim_run(scenario, tmp_path / "out", tmp_path / "cache")
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and re.search(expected, lines[0]), r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "out").exists()
+
+
+def test_cached_design_refreshed_when_the_plugin_code_changes(tmp_path, clean_registries):
+    from sim.cache import Cache
+    from sim.study.designs import design_cached
+
+    path = _plugin(tmp_path)
+    plugins.import_plugins([str(path)])
+    cache, head, look = Cache(tmp_path / "cache"), default_head(), Directions.from_degrees(90, 90)
+    design_cached(head, look, "tp_method", fs=16000, length=64, cache=cache)
+    design_cached(head, look, "tp_method", fs=16000, length=64, cache=cache)
+    assert (cache.stats.hits, cache.stats.misses) == (1, 1)
+    path.write_text(path.read_text() + "\n# an edit of the method's own module\n")
+    design_cached(head, look, "tp_method", fs=16000, length=64, cache=cache)
+    assert cache.stats.misses == 2

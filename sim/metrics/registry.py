@@ -97,7 +97,8 @@ def register_metric(name: str, *, description: str, label: str | None = None,
     def deco(fn):
         if name in METRICS or name in RESERVED:
             first = METRICS[name].fn.__module__ if name in METRICS else "sim.study.asr"
-            raise ValueError(f"metric {name!r} is registered twice (first in {first})")
+            raise ValueError(f"metric {name!r} is registered twice (first in {first}); "
+                             "give yours another name")
         clash = [m.name for m in METRICS.values() if m.suffix == suffix]
         if clash:
             raise ValueError(f"metric {name!r} would write the columns <channel>_{suffix} "

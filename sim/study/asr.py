@@ -29,8 +29,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from beamforming.colours import method_colour, method_label
 from sim.asr import AsrScore, Utterance, check_transcripts, target_utterances
-from sim.study.tables import LABELS, METHOD_COLOURS, channels, theta_panels
+from sim.study.tables import channels, theta_panels
 
 __all__ = ["ASR_SCORES", "asr_columns", "asr_figure", "asr_markdown", "asr_signals",
            "asr_table", "check_study_transcripts", "image_signal", "score_columns",
@@ -124,8 +125,8 @@ def _label(signal: str) -> str:
         return "dry speech"
     if signal.endswith("target_image"):
         ch = signal[: -len("_target_image")] or "input"
-        return f"{LABELS.get(ch, ch)}, target alone"
-    return LABELS.get(signal, signal)
+        return f"{method_label(ch)}, target alone"
+    return method_label(signal)
 
 
 def asr_markdown(table: pd.DataFrame, methods: Sequence[str]) -> str:
@@ -166,11 +167,11 @@ def asr_figure(table: pd.DataFrame, methods: Sequence[str], path: Path, title: s
         kw = part.set_index(["target_azimuth_deg", "signal"])["keyword_accuracy"] * 100
         for k, c in enumerate(chans):
             xc = x + (k - (len(chans) - 1) / 2) * width
-            ax.bar(xc, [kw[(a, c)] for a in azs], width, color=METHOD_COLOURS.get(c),
-                   edgecolor="k", linewidth=0.4, label=LABELS.get(c, c))
+            ax.bar(xc, [kw[(a, c)] for a in azs], width, color=method_colour(c),
+                   edgecolor="k", linewidth=0.4, label=method_label(c))
             ax.plot(xc, [kw[(a, image_signal(c))] for a in azs], linestyle="none",
                     marker="v", markersize=6, markeredgecolor="k", markeredgewidth=0.5,
-                    color=METHOD_COLOURS.get(c), label=f"{LABELS.get(c, c)}, target alone")
+                    color=method_colour(c), label=f"{method_label(c)}, target alone")
         ax.plot(x, [kw[(a, "dry")] for a in azs], linestyle="none", marker="_",
                 markersize=28, markeredgewidth=1.5, color="k", label="dry speech")
         ax.set_xticks(x, [f"{a:g}" for a in azs])

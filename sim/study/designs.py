@@ -22,7 +22,7 @@ from beamforming.fir import fir_filters, fir_freqs
 from beamforming.measures import diffuse_matrix, directivity_index, white_noise_gain
 from beamforming.polynomial import SteeringRange
 from beamforming.polynomial_methods import POLYNOMIAL_METHODS, design_of
-from beamforming.registry import design_weights, method_params
+from beamforming.registry import design_weights, method_code_hash, method_params
 from sim.cache import Cache, code_fingerprint, key_of
 from sim.geometry import Directions
 from sim.scenario import DEFAULT_METHODS
@@ -33,12 +33,12 @@ __all__ = ["DesignResult", "TransferMemo", "design_cached", "design_beamformers"
 
 #: Bump when design_cached changes what it computes (invalidates cached designs).
 DESIGN_VERSION = 4
-#: The modules a design's result depends on (their source enters the cache key).
+#: The shared modules a design's result depends on (their source enters the cache key,
+#: with the source of the method's own module, :func:`beamforming.registry.method_code_hash`).
 DESIGN_MODULES = ("beamforming.beamformer", "beamforming.registry", "beamforming.rlsfi",
                   "beamforming.rlsfi_fast", "beamforming.rlsfi_cvxpy",
                   "beamforming.desired", "beamforming.fir", "beamforming.measures",
-                  "beamforming.baselines", "beamforming.mvdr", "beamforming.polynomial",
-                  "beamforming.polynomial_solver", "beamforming.polynomial_methods")
+                  "beamforming.polynomial", "beamforming.polynomial_solver")
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,7 +159,7 @@ def design_cached(head, look: Directions, method: str, *, fs: float, length: int
     freqs = fir_freqs(length, fs)
     key = {"head": head, "look": look, "method": method, "params": params, "fs": fs,
            "length": length, "code": code_of(*DESIGN_MODULES),
-           "design_version": DESIGN_VERSION}
+           "method_code": method_code_hash(method), "design_version": DESIGN_VERSION}
 
     def compute():
         weights = design_weights(method, head, freqs, look, transfer=transfer, **params)
@@ -191,7 +191,8 @@ def polynomial_branches_cached(head, method: str, *, fs: float, length: int = 10
     transfer = transfer if transfer is not None else TransferMemo(head)
     params = dict(params or {})
     key = {"head": head, "method": method, "params": params, "fs": fs, "length": length,
-           "code": code_of(*DESIGN_MODULES), "design_version": DESIGN_VERSION}
+           "code": code_of(*DESIGN_MODULES), "method_code": method_code_hash(method),
+           "design_version": DESIGN_VERSION}
 
     def compute():
         d, _ = design_of(method, head, fir_freqs(length, fs), transfer, **params)

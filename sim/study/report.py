@@ -7,14 +7,18 @@
     target_azimuth_deg, input_db, rlsfi_1d_db, rlsfi_2d_db``, then the spread over the
     interferer positions (``<channel>_std_db``, ``<channel>_min_db``,
     ``<channel>_max_db`` for input, rlsfi_1d, rlsfi_2d), then the SI-SDR means
-    (``input_si_sdr_db, rlsfi_1d_si_sdr_db, rlsfi_2d_si_sdr_db``) and PESQ / STOI
-    means where computed.
+    (``input_si_sdr_db, rlsfi_1d_si_sdr_db, rlsfi_2d_si_sdr_db``) and the means of every
+    other metric of the run (:data:`sim.metrics.METRICS`: PESQ, STOI, a plugin's).
 ``fwsegsnr.md``
     The two bar tables (one per interferer elevation) as Markdown.
 ``fwsegsnr.png``
     Grouped bar chart like the study's figure: two panels (theta_int), bars Input,
     RLSFI 1-D, RLSFI 2-D per target azimuth, error bars from the minimum to the
     maximum over the interferer positions.
+``metrics.md``
+    The mean of every metric of the run per channel and its gain over the input, per
+    interferer elevation and over all scenes; written when the run scores more than
+    the study's fwSegSNR and SI-SDR (e.g. a plugin's metric).
 ``ranking.md``
     Every method ranked by its mean gain over the input, per interferer elevation and
     over all scenes (oracle methods apart, as upper bounds); not written for the
@@ -45,17 +49,18 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from beamforming.colours import method_colour, method_label
+from sim.metrics import METRICS
 from sim.study.asr import asr_figure, asr_markdown, asr_table
 from sim.study.claims import claims
 from sim.study.page import write_study_page
 from sim.study.tables import (
     CHANNELS,
-    LABELS,
-    METHOD_COLOURS,
     PAPER_DI,
     channels,
     design_columns,
     design_table,
+    metric_table,
     paper_table,
     summary_table,
 )
@@ -110,8 +115,8 @@ def _markdown_tables(summary: pd.DataFrame, methods) -> str:
              "microphone).", ""]
     for theta, part in summary.groupby("theta_int_deg", sort=False):
         lines += [f"## theta_int = {theta:g} deg", ""]
-        head = ["target azimuth / deg"] + [LABELS.get(c, c) for c in chans] + [
-            f"{LABELS.get(c, c)} gain" for c in chans[1:]]
+        head = ["target azimuth / deg"] + [method_label(c) for c in chans] + [
+            f"{method_label(c)} gain" for c in chans[1:]]
         lines.append("| " + " | ".join(head) + " |")
         lines.append("| " + " | ".join(["---:"] * len(head)) + " |")
         for _, r in part.iterrows():
@@ -152,9 +157,28 @@ def _ranking_markdown(scenes: pd.DataFrame, methods) -> str:
         for i, m in enumerate(order + bounds):
             g = gains[m]
             rank = str(i + 1) if m in fixed else "upper bound"
-            lines.append(f"| {rank} | {LABELS.get(m, m)} (`{m}`) | {g.mean():+.2f} | "
+            lines.append(f"| {rank} | {method_label(m)} (`{m}`) | {g.mean():+.2f} | "
                          f"{g.std(ddof=1) if len(g) > 1 else 0.0:.2f} | "
                          f"{int((g > 0).sum())} of {len(g)} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _metrics_markdown(table: pd.DataFrame, metrics) -> str:
+    """:func:`metric_table` as Markdown: one table per condition, a row per channel."""
+    ms = [METRICS[m] for m in metrics if m in METRICS]
+    lines = ["# Every metric per channel", "",
+             "Mean over the scenes of each condition; the gain is the channel's mean minus "
+             "the input's (frontmost microphone).", ""]
+    head = ["channel"] + [f"{m.axis_label}" for m in ms] + [f"{m.label} gain" for m in ms]
+    for title, part in table.groupby("condition", sort=False):
+        lines += [f"## {title} ({int(part.n_scenes.iloc[0])} scenes)", "",
+                  "| " + " | ".join(head) + " |",
+                  "| --- | " + " | ".join(["---:"] * (len(head) - 1)) + " |"]
+        for _, r in part.iterrows():
+            cells = [method_label(r.channel)] + [f"{r[m.name]:.3f}" for m in ms] + [
+                "" if r.channel == "input" else f"{r[f'{m.name}_gain']:+.3f}" for m in ms]
+            lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
 
@@ -182,8 +206,8 @@ def _bar_figure(summary: pd.DataFrame, methods, path: Path, title: str):
             err = np.vstack([mean - part[f"{c}_min_db"].to_numpy(),
                              part[f"{c}_max_db"].to_numpy() - mean])
             ax.bar(x + (k - (len(chans) - 1) / 2) * width, mean, width, yerr=err, capsize=2,
-                   label=LABELS.get(c, c), color=METHOD_COLOURS.get(c), edgecolor="k", linewidth=0.4,
-                   error_kw={"elinewidth": 0.8})
+                   label=method_label(c), color=method_colour(c), edgecolor="k",
+                   linewidth=0.4, error_kw={"elinewidth": 0.8})
         ax.set_xticks(x, [f"{a:g}" for a in part.target_azimuth_deg])
         ax.set_xlabel("target azimuth / deg")
         ax.set_title(f"theta_int = {theta:g} deg")
@@ -213,9 +237,9 @@ def _design_figure(design: pd.DataFrame, methods, path: Path, look_deg):
     for method in methods:
         di_col, wng_col = design_columns(method)
         if di_col in design:
-            a1.plot(design.freq_hz, design[di_col], color=METHOD_COLOURS.get(method),
-                    label=LABELS.get(method, method))
-            a2.plot(design.freq_hz, design[wng_col], color=METHOD_COLOURS.get(method))
+            a1.plot(design.freq_hz, design[di_col], color=method_colour(method),
+                    label=method_label(method))
+            a2.plot(design.freq_hz, design[wng_col], color=method_colour(method))
     a1.axhline(0, color="k", lw=0.5)
     a1.set_ylabel("DI / dB")
     a1.legend()
@@ -384,6 +408,12 @@ def write_report(result, out_dir) -> list[Path]:
     if tuple(methods) != ("rlsfi_1d", "rlsfi_2d"):      # the default report stays as it is
         p = out / "ranking.md"
         p.write_text(_ranking_markdown(result.scenes, methods))
+        files.append(p)
+
+    if set(result.plan.metrics) - {"fwsegsnr", "si_sdr", "asr"}:   # beyond the study's
+        p = out / "metrics.md"
+        p.write_text(_metrics_markdown(
+            metric_table(result.scenes, methods, result.plan.metrics), result.plan.metrics))
         files.append(p)
 
     design = None

@@ -23,8 +23,9 @@ from scipy.fft import next_fast_len
 from scipy.signal import oaconvolve
 
 from sim.head.base import frontmost_mic
-from sim.metrics import FwSegSnrReference, SiSdrReference, pesq_wb, stoi
-from sim.study.plan import DEFAULT_METRICS, KNOWN_METRICS, column
+from sim.metrics import METRICS, FwSegSnrReference, SiSdrReference, pesq_wb, stoi
+from sim.metrics.registry import RESERVED
+from sim.study.plan import DEFAULT_METRICS, column
 
 __all__ = ["effective_response", "render", "naive_output", "TargetScorer", "evaluate_scene"]
 
@@ -94,9 +95,9 @@ class TargetScorer:
         self.reference = np.asarray(reference, dtype=float)
         self.fs = float(fs)
         self.metrics = tuple(metrics)
-        unknown = set(self.metrics) - set(KNOWN_METRICS)
+        unknown = set(self.metrics) - set(METRICS) - set(RESERVED)
         if unknown:
-            raise ValueError(f"unknown metrics {sorted(unknown)}; known: {KNOWN_METRICS}")
+            raise ValueError(f"unknown metrics {sorted(unknown)}; known: {list(METRICS)}")
         if "fwsegsnr" in self.metrics:
             self._fw = FwSegSnrReference(self.reference, self.fs)
         if "si_sdr" in self.metrics:
@@ -119,6 +120,8 @@ class TargetScorer:
                 out[m] = pesq_wb(self.reference, processed, self.fs)
             elif m == "stoi":
                 out[m] = stoi(self.reference, processed, self.fs)
+            elif m in METRICS:                 # a plugin's metric (asr: sim.study.asr)
+                out[m] = float(METRICS[m].fn(self.reference, processed, self.fs))
         return out
 
 

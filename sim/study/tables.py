@@ -1,8 +1,10 @@
 """Tables of the study: the summary per target azimuth, our values next to the paper's,
-and the design measures; the names, labels and colours of the channels.
+and the design measures.
 
 A channel is ``"input"`` (the frontmost microphone) or a beamformer method name of
-:data:`beamforming.METHODS`; its fwSegSNR column is ``<channel>_db``.
+:data:`beamforming.METHODS`; its fwSegSNR column is ``<channel>_db``, its column of any
+other metric :meth:`sim.metrics.Metric.column`. Labels and colours of the channels come
+from the method registry (:mod:`beamforming.colours`).
 """
 
 from __future__ import annotations
@@ -12,12 +14,14 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from beamforming.colours import METHOD_COLOURS  # noqa: F401  (re-exported: one home, beamforming)
+# LABELS and METHOD_COLOURS live in beamforming.colours (views of the method registry);
+# named here too for the report modules that still import them from the study.
+from beamforming.colours import LABELS, METHOD_COLOURS
+from sim.metrics import METRICS
 
 __all__ = ["PAPER", "PAPER_AZIMUTHS", "PAPER_DI", "CHANNELS", "LABELS", "METHOD_COLOURS",
            "DI_BAND_HZ", "channels", "theta_panels", "design_columns", "summary_table",
-           "paper_table",
-           "design_table"]
+           "metric_table", "paper_table", "design_table"]
 
 PAPER = {
     90.0: {"input": [5.1, 6.2, 6.9, 7.2, 6.9, 6.0, 5.0],
@@ -35,15 +39,7 @@ PAPER_DI = {
 }
 #: The channels the paper compares.
 CHANNELS = ("input", "rlsfi_1d", "rlsfi_2d")
-#: Display names of the channels (a method without an entry shows its name).
-LABELS = {"input": "Input", "rlsfi_1d": "RLSFI 1-D", "rlsfi_2d": "RLSFI 2-D",
-          "das": "Delay-and-sum", "rlsfi_2d_freefield": "RLSFI 2-D free-field design",
-          "mvdr_superdirective": "Superdirective MVDR", "lcmv": "LCMV (nulls on interferers)",
-          "mvdr_oracle": "Oracle MVDR (upper bound)", "rlsfip_1d": "RLSFIP 1-D",
-          "rlsfip_2d": "RLSFIP 2-D"}
 DI_BAND_HZ = (300.0, 5000.0)
-_SUFFIX = {"si_sdr": "si_sdr_db", "pesq": "pesq", "stoi": "stoi"}
-
 
 
 def theta_panels(n: int):
@@ -79,9 +75,10 @@ def summary_table(scenes: pd.DataFrame, methods: Sequence[str] = ("rlsfi_1d", "r
 
     Columns in this order: ``theta_int_deg, target_azimuth_deg``, the fwSegSNR means
     ``<ch>_db``, the spreads ``<ch>_std_db, <ch>_min_db, <ch>_max_db`` (per channel),
-    then the means of the other metrics (``<ch>_si_sdr_db``, ``<ch>_pesq``,
-    ``<ch>_stoi``). ``std`` is the sample standard deviation (ddof = 1; 0 for a single
-    interferer position). Rows: theta_int descending (90 first), azimuth ascending.
+    then the means of the other metrics of :data:`sim.metrics.METRICS` in ``metrics``
+    (``<ch>_si_sdr_db``, ``<ch>_pesq``, ...; ``asr`` has its own table). ``std`` is the
+    sample standard deviation (ddof = 1; 0 for a single interferer position). Rows:
+    theta_int descending (90 first), azimuth ascending.
     """
     chans = channels(methods)
     keys = ["theta_int_deg", "target_azimuth_deg"]
@@ -94,16 +91,41 @@ def summary_table(scenes: pd.DataFrame, methods: Sequence[str] = ("rlsfi_1d", "r
         out[f"{c}_min_db"] = grp.min()
         out[f"{c}_max_db"] = grp.max()
     for m in metrics:
-        if m not in _SUFFIX:               # fwSegSNR above; asr: its own table (asr.csv)
+        if m == "fwsegsnr" or m not in METRICS:     # fwSegSNR above; asr: asr.csv
             continue
         for c in chans:
-            name = f"{c}_{_SUFFIX[m]}"
+            name = METRICS[m].column(c)
             if name in scenes:
                 out[name] = g[name].mean()
     out = out.reset_index()
     out["n_interferer_positions"] = g.size().values
     out = out.sort_values(keys, ascending=[False, True], kind="stable").reset_index(drop=True)
     return out
+
+
+def metric_table(scenes: pd.DataFrame, methods: Sequence[str],
+                 metrics: Sequence[str]) -> pd.DataFrame:
+    """Mean of every registered metric of ``metrics`` per channel, per interferer
+    elevation and over all scenes.
+
+    Columns ``condition, channel, n_scenes``, then ``<metric>`` (the mean) and
+    ``<metric>_gain`` (minus the input's mean) per metric, in the order of ``metrics``;
+    rows: each theta_int in the order of the scenes, then ``"all scenes"``, and the
+    channels of :func:`channels` within each.
+    """
+    names = [m for m in metrics if m in METRICS]
+    conds = [(f"theta_int = {t:g} deg", scenes[scenes.theta_int_deg == t])
+             for t in dict.fromkeys(scenes.theta_int_deg)] + [("all scenes", scenes)]
+    rows = []
+    for title, part in conds:
+        for c in channels(methods):
+            row = {"condition": title, "channel": c, "n_scenes": len(part)}
+            for m in names:
+                mean = float(part[METRICS[m].column(c)].mean())
+                row[m] = mean
+                row[f"{m}_gain"] = mean - float(part[METRICS[m].column("input")].mean())
+            rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def _paper_theta(theta: float) -> float | None:
