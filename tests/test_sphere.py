@@ -16,9 +16,9 @@ from sim.head.base import HeadModel
 from sim.head.freefield import free_field_transfer
 from sim.head.sphere import (
     RigidSphereHead,
-    _n_terms,
     default_head,
     legendre_sum,
+    series_terms,
     sphere_coefficients,
     static_limit,
 )
@@ -191,7 +191,7 @@ def test_truncation_accuracy_against_twice_the_terms():
     for dist in (None, 1.1, 0.1):
         H = head.transfer(f, FRONT, distance=dist)[:, 0]
         rho = None if dist is None else [A / dist]
-        n2 = 2 * _n_terms(x.max(), None if rho is None else rho[0])
+        n2 = 2 * series_terms(x.max(), None if rho is None else rho[0])
         ref = legendre_sum(sphere_coefficients(x, n2, rho)[:, 0], mu)
         assert np.max(np.abs(H - ref) / np.abs(ref)) < 1e-6, dist
 

@@ -91,6 +91,8 @@ __all__ = [
     "default_mic_directions",
     "sphere_coefficients",
     "legendre_sum",
+    "legendre_polynomials",
+    "series_terms",
     "static_limit",
 ]
 
@@ -138,8 +140,10 @@ def default_mic_directions() -> Directions:
 # ----------------------------------------------------------------------------------
 # series
 # ----------------------------------------------------------------------------------
-def _n_terms(x_max: float, rho_max: float | None) -> int:
-    """Orders to compute (0 .. n-1) so that the terms beyond are utterly negligible."""
+def series_terms(x_max: float, rho_max: float | None) -> int:
+    """Orders of a sphere series to compute (0 .. n-1) so that the terms beyond are
+    utterly negligible, for ``ka <= x_max`` and a point source at ``a / r <= rho_max``
+    (None: plane wave); shared with the cap source (:mod:`sim.radiation.cap`)."""
     n = x_max + 8.0 * x_max ** (1.0 / 3.0) + 30.0
     if rho_max is not None and rho_max > 0:
         n = max(n, math.log(1e-18) / math.log(rho_max) + 30.0)
@@ -220,7 +224,7 @@ def _orders_needed(c: np.ndarray, tol: float = TOL) -> np.ndarray:
     return np.maximum(first, 1)
 
 
-def _legendre(mu: np.ndarray, n_terms: int) -> np.ndarray:
+def legendre_polynomials(mu: np.ndarray, n_terms: int) -> np.ndarray:
     """P_0 .. P_{n_terms-1} at ``mu`` (any shape), shape (n_terms,) + mu.shape."""
     p = np.empty((n_terms,) + mu.shape)
     p[0] = 1.0
@@ -234,7 +238,7 @@ def _legendre(mu: np.ndarray, n_terms: int) -> np.ndarray:
 def legendre_sum(coeffs: np.ndarray, mu) -> np.ndarray:
     """``sum_n coeffs[f, n] P_n(mu)`` for shared coefficients, shape (F,) + mu.shape."""
     mu = np.asarray(mu, dtype=float)
-    p = _legendre(mu.ravel(), coeffs.shape[1])
+    p = legendre_polynomials(mu.ravel(), coeffs.shape[1])
     out = coeffs.real @ p + 1j * (coeffs.imag @ p)
     return out.reshape((coeffs.shape[0],) + mu.shape)
 
@@ -292,14 +296,14 @@ def _surface_response(x: np.ndarray, mu: np.ndarray, rho: np.ndarray | None) -> 
             groups = None
     if groups is not None:
         for rho_g, idx in groups:
-            nt = _n_terms(x_max, None if rho_g is None else float(rho_g[0]))
+            nt = series_terms(x_max, None if rho_g is None else float(rho_g[0]))
             c, need = _coefficients(x, nt, rho_g)
             c = c[:, 0, :]                                         # (F, nt)
             n_use = int(need.max())
             step = max(1, _BLOCK_BYTES // (8 * n_use * n_mic))   # directions per chunk
             for s in range(0, idx.size, step):
                 sel = idx[s:s + step]
-                p = _legendre(mu[sel].ravel(), n_use)            # (n_use, Mc*N)
+                p = legendre_polynomials(mu[sel].ravel(), n_use)            # (n_use, Mc*N)
                 for f0 in range(0, n_f, _FREQ_BLOCK):
                     fb = slice(f0, f0 + _FREQ_BLOCK)
                     nb = int(need[fb].max())
@@ -308,14 +312,14 @@ def _surface_response(x: np.ndarray, mu: np.ndarray, rho: np.ndarray | None) -> 
                     out[fb, sel] = blk.reshape(-1, sel.size, n_mic)
         return out
     # Many distinct distances: per-direction coefficients, batched matrix products.
-    nt_all = _n_terms(x_max, float(rho.max()))
+    nt_all = series_terms(x_max, float(rho.max()))
     step = max(1, _BLOCK_BYTES // (16 * n_f * nt_all))
     for s in range(0, n_dir, step):
         sel = np.arange(s, min(s + step, n_dir))
-        nt = _n_terms(x_max, float(rho[sel].max()))
+        nt = series_terms(x_max, float(rho[sel].max()))
         c, need = _coefficients(x, nt, rho[sel])                 # (F, Mc, nt)
         n_use = int(need.max())
-        p = _legendre(mu[sel], n_use).transpose(1, 0, 2)         # (Mc, n, N)
+        p = legendre_polynomials(mu[sel], n_use).transpose(1, 0, 2)         # (Mc, n, N)
         ct = c[:, :, :n_use].transpose(1, 0, 2)                  # (Mc, F, n)
         res = np.matmul(ct.real, p) + 1j * np.matmul(ct.imag, p)  # (Mc, F, N)
         out[:, sel] = res.transpose(1, 0, 2)

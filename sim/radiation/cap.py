@@ -73,7 +73,7 @@ import numpy as np
 
 from sim.checks import check_freqs, positive_number
 from sim.geometry import SPEED_OF_SOUND
-from sim.head.sphere import _legendre, _n_terms, legendre_sum, sphere_coefficients
+from sim.head.sphere import legendre_polynomials, legendre_sum, series_terms, sphere_coefficients
 
 __all__ = ["SphericalCap", "CAP_PRESETS", "cap_preset"]
 
@@ -115,9 +115,9 @@ class SphericalCap:
     def coefficients(self, freqs_hz) -> np.ndarray:
         """Normalised Legendre coefficients ``b_n / sum_m b_m`` of the pattern, (F, n)."""
         x = self.ka(freqs_hz)
-        n = _n_terms(float(x.max()) if x.size else 0.0, None)
+        n = series_terms(float(x.max()) if x.size else 0.0, None)
         c = sphere_coefficients(x, n)[:, 0, :]                      # (F, n)
-        p = _legendre(np.array([self.cos_alpha]), n + 1)[:, 0]      # P_0 .. P_n
+        p = legendre_polynomials(np.array([self.cos_alpha]), n + 1)[:, 0]      # P_0 .. P_n
         integral = np.empty(n)                                      # int_{cos a}^1 P_n
         integral[0] = 1.0 - self.cos_alpha
         pm = np.concatenate([[1.0], p[:-2]])                        # P_{n-1}, n >= 1

@@ -1,0 +1,181 @@
+"""ARCHITECTURE.md stays true: its list of layers is checked against the imports.
+
+The test reads the numbered list under ``## Layers`` in ARCHITECTURE.md (bottom layer
+first; each item ``N. **name**: `module`, `package`, ...``), places every module of
+``sim/`` and ``beamforming/`` in the layer of its longest listed prefix, and checks, from
+each module's source (every ``import``, at the top or inside a function):
+
+* every module has a layer (a new package is added to the list);
+* every import goes to the module's own layer or one below it;
+* no private name (``_x``) is imported from another package (a shared helper is public);
+* the modules' top-level imports have no cycle.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("sim", "beamforming")
+#: Private names another package still imports: (importer, module, name). Each is to be
+#: made public by the owner of its module (sim/head/sofa_format.py, for the SOFA readers
+#: that sim.radiation.measured shares); the test fails when one of them is no longer
+#: imported, so that this list only shrinks.
+KNOWN_PRIVATE = {
+    ("sim.radiation.measured", "sim.head.sofa_format", "_array"),
+    ("sim.radiation.measured", "sim.head.sofa_format", "_positions"),
+    ("sim.radiation.measured", "sim.head.sofa_format", "_read_sofar"),
+}
+ITEM = re.compile(r"^\d+\.\s+\*\*(?P<name>[\w-]+)\*\*:\s*(?P<mods>.*)$")
+
+
+def layers() -> list[tuple[str, list[str]]]:
+    """``[(layer name, [module prefixes])]`` from ARCHITECTURE.md, bottom first."""
+    text = (ROOT / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    section = text.split("\n## Layers", 1)[1].split("\n## ", 1)[0]
+    out = []
+    for line in section.splitlines():
+        m = ITEM.match(line.strip())
+        if m:
+            out.append((m["name"], re.findall(r"`([\w.]+)`", m["mods"])))
+    return out
+
+
+def modules() -> dict[str, Path]:
+    """Dotted name -> file of every module of the packages."""
+    out = {}
+    for pkg in PACKAGES:
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            parts = list(f.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            out[".".join(parts)] = f
+    return out
+
+
+def imports(name: str, path: Path, top_level_only: bool = False):
+    """``(imported module, imported name or None, line)`` of every import of a module in
+    the packages (relative imports resolved)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    nodes = tree.body if top_level_only else ast.walk(tree)
+    for node in nodes:
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                yield a.name, None, node.lineno
+        elif isinstance(node, ast.ImportFrom):
+            module = node.module or ""
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                module = ".".join(base + ([module] if module else []))
+            for a in node.names:
+                yield module, a.name, node.lineno
+
+
+def target(module: str, imported: str | None, known: dict) -> str:
+    """The module an import names: ``from a import b`` is module ``a.b`` if that exists."""
+    if imported and f"{module}.{imported}" in known:
+        return f"{module}.{imported}"
+    return module
+
+
+def layer_of(module: str, table) -> int | None:
+    """Index of the layer whose longest entry names ``module`` (``sim`` alone: only the
+    package's ``__init__``, whose modules have entries of their own)."""
+    best, best_len = None, -1
+    for i, (_, prefixes) in enumerate(table):
+        for p in prefixes:
+            below = module.startswith(p + ".") and p != "sim"
+            if (module == p or below) and len(p) > best_len:
+                best, best_len = i, len(p)
+    return best
+
+
+def package_of(module: str) -> str:
+    """``sim.head.sphere`` -> ``sim.head``; top-level modules of ``sim`` are their own."""
+    parts = module.split(".")
+    return ".".join(parts[:2]) if parts[0] == "sim" else parts[0]
+
+
+def internal_edges(top_level_only: bool = False):
+    known = modules()
+    for name, path in known.items():
+        for module, imported, line in imports(name, path, top_level_only):
+            if module.split(".")[0] in PACKAGES:
+                yield name, target(module, imported, known), imported, line
+
+
+def test_the_layer_list_parses():
+    table = layers()
+    names = [n for n, _ in table]
+    assert len(names) >= 8 and len(set(names)) == len(names), names
+    assert names[0] == "conventions" and all(mods for _, mods in table)
+
+
+def test_every_module_has_a_layer():
+    table = layers()
+    missing = [m for m in modules() if layer_of(m, table) is None]
+    assert missing == [], f"add these to the layer list of ARCHITECTURE.md: {missing}"
+
+
+def test_imports_go_only_downwards():
+    table = layers()
+    bad = []
+    for name, tgt, _, line in internal_edges():
+        a, b = layer_of(name, table), layer_of(tgt, table)
+        msg = f"{name}:{line} ({table[a][0]}) imports {tgt} ({table[b][0]})" \
+            if a is not None and b is not None and b > a else None
+        if msg and msg not in bad:
+            bad.append(msg)
+    assert bad == [], "imports upwards in the layers of ARCHITECTURE.md:\n" + "\n".join(bad)
+
+
+def test_no_private_names_across_packages():
+    found = {(name, tgt, imported): line for name, tgt, imported, line in internal_edges()
+             if imported and imported.startswith("_") and not imported.startswith("__")
+             and package_of(tgt) != package_of(name)}
+    bad = [f"{n}:{line} imports {i} from {t}" for (n, t, i), line in sorted(found.items())
+           if (n, t, i) not in KNOWN_PRIVATE]
+    assert bad == [], "make these public (a module both packages use):\n" + "\n".join(bad)
+    fixed = sorted(KNOWN_PRIVATE - set(found))
+    assert fixed == [], f"no longer imported: remove them from KNOWN_PRIVATE: {fixed}"
+
+
+def test_no_import_cycles_at_module_level():
+    graph: dict[str, set[str]] = {}
+    for name, tgt, _, _ in internal_edges(top_level_only=True):
+        if tgt != name:
+            graph.setdefault(name, set()).add(tgt)
+    state, cycle = {}, []
+
+    def visit(node, path):
+        state[node] = "open"
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == "open":
+                cycle.append(path[path.index(nxt):] + [nxt] if nxt in path else [node, nxt])
+            elif nxt not in state:
+                visit(nxt, path + [nxt])
+        state[node] = "done"
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+    assert cycle == [], f"import cycles: {cycle}"
+
+
+@pytest.mark.parametrize("source, module, expected", [
+    ("from sim.head import base", "sim.x", ("sim.head.base", "base")),
+    ("from . import early", "sim.room.tail", ("sim.room.early", "early")),
+    ("from ..geometry import Directions", "sim.room.tail", ("sim.geometry", "Directions")),
+])
+def test_imports_are_resolved(tmp_path, source, module, expected):
+    # the parser itself, on imports whose meaning is known
+    f = tmp_path / "m.py"
+    f.write_text(source + "\n")
+    (mod, imported, _), = imports(module, f)
+    known = {"sim.head.base": None, "sim.room.early": None, "sim.geometry": None}
+    assert (target(mod, imported, known), imported) == expected
