@@ -18,15 +18,13 @@ The imaginary parts of the weights at DC and at Nyquist (L even) cannot be reali
 a real filter and are dropped by the inverse real FFT (with ``D = L/2`` and ``L`` a
 multiple of 4 the delay factor is real there).
 
-Window: measured on the default head (2-D and 1-D designs, look (90, 90) deg, -20 dB,
-L = 1024, fs = 16 kHz), evaluated on a 4x denser frequency grid against ideal designs
-at those frequencies. No window (rectangular, ``window=None``, the default) and
-Tukey tapers with alpha <= 0.25 are equivalent: largest WNG shortfall below the bound
-0.045 / 0.045 dB (2-D) and 0.020 / 0.015 dB (1-D), RMS deviation from the ideal WNG
-0.033 dB (2-D) and 0.030 dB (1-D) for both. A Hann window is worse (shortfall 0.094
-and 0.062 dB, RMS 0.042 and 0.041 dB): the ideal responses decay well within L/2
-samples, so a strong taper only smooths the frequency response. ``window`` accepts
-any :func:`scipy.signal.get_window` specification, applied centred on the modelling delay.
+Window: none by default (rectangular, ``window=None``). The ideal responses decay well
+within L/2 samples of the modelling delay, so truncating them costs little and a strong
+taper (Hann) only smooths the frequency response, which moves the WNG further from its
+bound between the design frequencies; light Tukey tapers (alpha <= 0.25) are
+equivalent to none (measured WNG shortfalls: docs/measurements.md, *Beamformer
+design*). ``window`` accepts any :func:`scipy.signal.get_window` specification,
+applied centred on the modelling delay.
 """
 
 from __future__ import annotations

@@ -57,9 +57,10 @@ def solve_rlsfi_cvxpy(G, b, d, gamma, tol=1e-10, verbose=False):
     ``x = [Re w; Im w]`` (2N,), ``Gs = [[Re G, -Im G], [Im G, Re G]]`` (2M, 2N),
     ``bs = [b; 0]``: minimise ``||Gs x - bs||^2`` s.t. the two real rows of
     ``d^T w = 1`` and ``||x||^2 <= 1/gamma``. The problem is built with constant data
-    per frequency: a DPP version with ``Gs`` as a ``cp.Parameter`` was measured to
-    take 9-39 s to compile (the parameter-to-data tensor of a 5044 x 24 parameter),
-    against about 0.1 s for the constant problem (M = 2522), so it is not used.
+    per frequency: a DPP version with ``Gs`` as a ``cp.Parameter`` must build the
+    parameter-to-data tensor of a 2M x 2N parameter, whose compile costs far more than
+    building the constant problem anew at each frequency (measured:
+    docs/measurements.md, *Beamformer design*), so it is not used.
 
     Returns ``w`` (F, N) and the solver statuses (list of str).
     """

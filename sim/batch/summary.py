@@ -12,6 +12,7 @@ import pandas as pd
 from scipy.stats import t as student
 
 from sim.batch.store import STORE_NAME, ResultStore
+from sim.metrics import METRICS
 from sim.study.plan import split_column
 from sim.study.tables import LABELS, METHOD_COLOURS
 
@@ -56,9 +57,6 @@ def load_results(store_or_dir) -> pd.DataFrame:
     return df
 
 
-_METRIC_NAMES = {"db": "fwSegSNR", "si_sdr_db": "SI-SDR", "pesq": "PESQ", "stoi": "STOI"}
-
-
 def _gain_columns(df) -> list[tuple[str, str, str]]:
     """[(column, method, metric name)] of the gain columns ``gain_<method>_<suffix>``."""
     out = []
@@ -66,7 +64,8 @@ def _gain_columns(df) -> list[tuple[str, str, str]]:
         if c.startswith("gain_"):
             method, suffix = split_column(c[len("gain_"):])
             if method is not None:
-                out.append((c, method, _METRIC_NAMES.get(suffix, suffix)))
+                label = {m.suffix: m.label for m in METRICS.values()}.get(suffix, suffix)
+                out.append((c, method, label))
     return out
 
 

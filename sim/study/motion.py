@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 from scipy.signal import oaconvolve
 
-from beamforming.registry import method_params
+from beamforming.registry import METHODS
 from sim.cache import Cache
 from sim.geometry import Directions
 from sim.head.base import frontmost_mic
@@ -85,9 +85,11 @@ def source_schedule(scenario, name, position, n, head_position):
 
 
 def _plane(method: str):
-    p = method_params(method)
-    if "plane_theta_deg" in p:
-        return "ring", float(p["plane_theta_deg"])
+    """The steering plane of a registered method (:attr:`beamforming.registry.Method.plane`):
+    ``("ring", its plane_theta_deg)`` for a horizontal design, ``("sphere", 90)``."""
+    m = METHODS[method]
+    if m.plane == "horizontal":
+        return "ring", float(m.defaults.get("plane_theta_deg", 90.0))
     return "sphere", 90.0
 
 
