@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 
 from beamforming.colours import LABELS, METHOD_COLOURS, method_colour
 from beamforming.fir import fir_freqs
@@ -210,6 +211,32 @@ def test_example_plugin_runs_through_sim_run_and_equals_das(tmp_path):
     assert np.all(np.isfinite(scenes["input_level_db"]))
     text = (tmp_path / "out" / "metrics.md").read_text()
     assert "Level / dB" in text and "Delay-and-sum (plugin)" in text
+
+
+def test_example_plugin_in_a_moving_scene(tmp_path):
+    # the example plugin in the moving-head study (one scene of a yaw sweep, both
+    # steering modes): the plugin's columns in fwsegsnr.csv, equal to das's
+    scenario = {
+        "name": "plugin_turning", "fs": 16000, "seed": 2017,
+        "plugins": [str(EXAMPLE.parent / "plugin_das.py")],
+        "room": {"dimensions_m": [6.0, 5.0, 3.0], "t60_s": 0.4},
+        "head": {"position_m": [2.8, 2.2, 1.2]},
+        "speech": {"quick_duration_s": 3.0},
+        "study": {"target_azimuths_deg": [120.0], "interferer_azimuths_deg": [45.0],
+                  "interferer_theta_deg": [90.0]},
+        "beamformer": {"methods": ["das", "plugin_das"]},
+        "metrics": ["fwsegsnr", "si_sdr", "level"],
+        "motion": {"head": {"yaw_deg": {"times_s": [0.5, 2.5], "values_deg": [0.0, 60.0],
+                                        "interpolation": "smooth"}},
+                   "steering": ["fixed", "bank"]}}
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(scenario))
+    r = _sim_run(tmp_path / "s.yaml", tmp_path / "out", tmp_path / "cache")
+    assert r.returncode == 0, r.stderr
+    table = pd.read_csv(tmp_path / "out" / "fwsegsnr.csv")
+    assert sorted(table.steering) == ["bank", "fixed", "static"]   # static: still head
+    for suffix in ("db", "si_sdr_db", "level_db"):
+        np.testing.assert_allclose(table[f"plugin_das_{suffix}"], table[f"das_{suffix}"],
+                                   rtol=0, atol=1e-6)
 
 
 def test_example_plugin_weights_and_level(clean_registries):
