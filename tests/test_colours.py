@@ -5,12 +5,13 @@ import matplotlib.colors as mcolors
 import pytest
 
 import beamforming
-from beamforming.colours import METHOD_COLOURS, method_colour
+from beamforming.colours import LABELS, METHOD_COLOURS, method_colour
 
 
-def test_every_registered_method_and_input_has_a_colour():
-    missing = sorted((set(beamforming.METHODS) | {"input"}) - set(METHOD_COLOURS))
-    assert missing == []
+def test_every_channel_has_a_distinct_label():
+    # the label names the channel in tables and legends: two alike would be ambiguous
+    labels = [LABELS[c] for c in ["input", *beamforming.METHODS]]
+    assert all(labels) and len(set(labels)) == len(labels), labels
 
 
 def test_colours_are_distinct_rgb():
