@@ -8,7 +8,8 @@ each module's source (every ``import``, at the top or inside a function):
 * every module has a layer (a new package is added to the list);
 * every import goes to the module's own layer or one below it;
 * no private name (``_x``) is imported from another package (a shared helper is public);
-* the modules' top-level imports have no cycle.
+* the modules' top-level imports have no cycle;
+* every module the table under ``## Modules`` names exists, in the layer its row says.
 """
 
 from __future__ import annotations
@@ -165,6 +166,42 @@ def test_no_import_cycles_at_module_level():
         if node not in state:
             visit(node, [node])
     assert cycle == [], f"import cycles: {cycle}"
+
+
+def table_rows() -> list[tuple[str, list[str]]]:
+    """``[(layer, [module, ...])]`` of the module table in ARCHITECTURE.md: the files of
+    each row's second column (``sim/x/a.py``, then ``b.py`` beside it; ``sim/x/`` a
+    package) as module names."""
+    text = (ROOT / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    section = text.split("\n## Modules", 1)[1].split("\n## ", 1)[0]
+    rows = []
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) < 3 or cells[0] in ("layer", "---"):
+            continue
+        mods, folder = [], ""
+        for token in re.findall(r"`([\w./]+)`", cells[1]):
+            path = token if "/" in token else folder + token
+            folder = path.rsplit("/", 1)[0] + "/"
+            parts = path.rstrip("/").removesuffix(".py").split("/")
+            mods.append(".".join(parts[:-1] if parts[-1] == "__init__" else parts))
+        rows.append((cells[0], mods))
+    return rows
+
+
+def test_the_module_table_names_real_modules_in_their_layers():
+    table, known = layers(), modules()
+    names = [n for n, _ in table]
+    bad = []
+    for layer, mods in table_rows():
+        for m in mods:
+            if m not in known:
+                bad.append(f"{m}: no such module (row '{layer}')")
+            elif layer not in names:
+                bad.append(f"{m}: row layer '{layer}' is not in the layer list")
+            elif names[layer_of(m, table)] != layer:
+                bad.append(f"{m}: in layer '{names[layer_of(m, table)]}', row says '{layer}'")
+    assert bad == [], "fix these rows of the module table in ARCHITECTURE.md:\n" + "\n".join(bad)
 
 
 @pytest.mark.parametrize("source, module, expected", [
