@@ -59,13 +59,12 @@ def load_results(store_or_dir) -> pd.DataFrame:
 
 def _gain_columns(df) -> list[tuple[str, str, str]]:
     """[(column, method, metric name)] of the gain columns ``gain_<method>_<suffix>``."""
-    out = []
+    out, labels = [], {m.suffix: m.label for m in METRICS.values()}
     for c in df.columns:
         if c.startswith("gain_"):
             method, suffix = split_column(c[len("gain_"):])
             if method is not None:
-                label = {m.suffix: m.label for m in METRICS.values()}.get(suffix, suffix)
-                out.append((c, method, label))
+                out.append((c, method, labels.get(suffix, suffix)))
     return out
 
 
