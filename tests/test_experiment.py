@@ -49,16 +49,20 @@ FWSEGSNR_COLUMNS = [
 #: Margins by which the 2-D output must beat the 1-D output and the input at every
 #: (theta_int, target azimuth) of the quick run. Measured (15 s of speech, rigid-sphere
 #: head, designs from its 1.1 m transfer functions): smallest 2-D - 1-D margin
-#: +1.88 dB, smallest 2-D - input margin +3.53 dB; the thresholds leave ~0.9 dB / 1 dB.
+#: +1.67 dB, smallest 2-D - input margin +3.48 dB; the thresholds leave ~0.7 dB / 1 dB.
 MARGIN_2D_OVER_1D_DB = 1.0
 MARGIN_2D_OVER_INPUT_DB = 2.5
 
-#: Golden tolerance, dB (absolute, every column). The whole chain is deterministic
-#: (seeded speech order, seeded room tail, deterministic designs); re-runs on one
-#: machine agree bit for bit and other BLAS/FFT builds move values by ~1e-10 dB. Any
-#: real change of a stage (speech material or levels, RIRs, head model, design, FIR,
-#: metric) moves at least one of the 238 numbers by far more than 0.01 dB.
-GOLDEN_ATOL_DB = 0.01
+#: Golden tolerance, dB (absolute, every column; the file keeps 6 decimals). The chain
+#: is deterministic (seeded speech order, seeded room tail, deterministic designs) and
+#: free of LAPACK's free choices (the tail's unique square root): re-runs on one
+#: machine agree bit for bit, and OpenBLAS's SandyBridge kernel instead of Haswell
+#: moves the per-scene scores by at most 3.0e-5 dB (the 2-D fwSegSNR; input 2e-11 dB),
+#: from the rounding of the 2-D design's ill-conditioned low-frequency Gram matrix
+#: (tools/compare_kernels.py). .ci/run checks this table under a second kernel. Any real
+#: change of a stage (speech material or levels, RIRs, head model, design, FIR, metric)
+#: moves at least one of the 238 numbers by far more.
+GOLDEN_ATOL_DB = 1e-4
 
 
 # ------------------------------------------------------------------------ fixtures
@@ -207,8 +211,26 @@ def test_run_info_is_deterministic_and_g_is_not_cached(quick, tmp_path):
     assert (tmp_path / "run_info.json").read_bytes() == (out / "run_info.json").read_bytes()
 
 
+def _golden_cross_checks(g: pd.DataFrame) -> None:
+    """The relations of :func:`test_golden_table`'s docstring, on the table ``g``."""
+    assert (g.rlsfi_2d_db - g.rlsfi_1d_db).min() > MARGIN_2D_OVER_1D_DB
+    assert (g.rlsfi_1d_db - g.input_db).min() > 0.3
+    a = g[np.isclose(g.theta_int_deg, 90.0)].set_index("target_azimuth_deg")
+    b = g[np.isclose(g.theta_int_deg, 73.3)].set_index("target_azimuth_deg")
+    gain_change = {c: float(((b[c] - b.input_db) - (a[c] - a.input_db)).mean())
+                   for c in ("rlsfi_1d_db", "rlsfi_2d_db")}
+    assert gain_change["rlsfi_1d_db"] < -0.5                # the 1-D gain shrinks ...
+    assert abs(gain_change["rlsfi_2d_db"]) < 0.2            # ... the 2-D gain hardly moves
+    fw = g[["input_db", "rlsfi_1d_db", "rlsfi_2d_db"]].to_numpy()
+    assert fw.min() >= -10 and fw.max() <= 35
+    assert g.input_si_sdr_db.abs().max() <= 3.0
+    assert 5.0 <= g.input_db.min() and g.input_db.max() <= 8.1
+    assert g.input_std_db.max() < 0.5 < g.rlsfi_2d_std_db.min()
+
+
 def test_golden_table(quick):
-    """The quick run's fwsegsnr.csv against tests/golden (catches silent changes).
+    """The quick run's fwSegSNR table (full precision) against tests/golden (catches
+    silent changes of any stage).
 
     How the golden values were first checked by other means (they are not just
     "whatever the code printed"):
@@ -216,46 +238,38 @@ def test_golden_table(quick):
     * the linear shortcut equals the naive 12-channel computation and the mixture of
       ``sim.mix`` (the two tests above), so the numbers are those of the plain
       definition of the experiment;
-    * the study's relations hold on them: 2-D > 1-D > input at every row (smallest
-      margins +1.88 dB and +0.53 dB), the 1-D gain shrinks at theta_int = 73.3 deg
-      (-0.777 dB on average) while the 2-D gain hardly changes (-0.008 dB);
+    * the study's relations hold: 2-D beats 1-D by more than 1 dB and 1-D beats the
+      input by more than 0.3 dB at every row (measured smallest margins +1.67 dB and
+      +0.47 dB); raising the interferer to theta_int = 73.3 deg shrinks the 1-D gain
+      (by 0.74 dB on average, asserted > 0.5 dB) while the 2-D gain hardly moves
+      (+0.14 dB, asserted within +-0.2 dB);
     * physical bounds: every value within fwSegSNR's [-10, 35] dB; the input SI-SDR
-      lies within +-2.23 dB of 0 dB as it must for equal-power sources at 1.0 m and
-      1.0/1.044 m; the input fwSegSNR (6.69..7.78 dB) sits in the range the study
-      reports at its input (5.0..8.1 dB); the spread over interferer azimuths is
-      small at the input (std <= 0.18 dB) and larger for the 2-D output (1.67..2.54
-      dB), whose rejection depends on where the interferer falls in the sidelobes.
+      within +-3 dB of 0 dB (measured 2.54 dB at most), as for equal-power sources at
+      1.0 m and 1.0/1.044 m seen through head shadowing; the input fwSegSNR (measured
+      6.64..7.75 dB) within the range the paper reports at its input (5.0..8.1 dB); the
+      spread over interferer azimuths small at the input (std <= 0.32 dB, asserted
+      < 0.5 dB) and larger for the 2-D output (1.72..2.62 dB), whose rejection depends
+      on where the interferer falls in the sidelobes.
 
-    Each of these cross-checks is asserted on the golden file itself below, so the
-    file cannot be regenerated into values that break them.
-
-    Regenerate (after a deliberate change, and re-check the above) with
+    These cross-checks are asserted on the run itself (before the file is compared or,
+    with ``HEADROOM_UPDATE_GOLDEN=1``, written), so the file cannot be regenerated into
+    values that break them. Regenerate (after a deliberate change of a stage, and
+    re-check the measured values above) with
     ``HEADROOM_UPDATE_GOLDEN=1 python -m pytest tests/test_experiment.py -k golden``.
     """
-    _, out = quick
-    got = pd.read_csv(out / "fwsegsnr.csv")
+    res, out = quick
+    got = res.summary().drop(columns=["n_interferer_positions"])
+    assert list(got.columns) == FWSEGSNR_COLUMNS
+    _golden_cross_checks(got)
+    # fwsegsnr.csv is this table at 4 decimals
+    np.testing.assert_allclose(pd.read_csv(out / "fwsegsnr.csv").to_numpy(), got.to_numpy(),
+                               atol=5e-5 + 1e-9, rtol=0)
     if os.environ.get("HEADROOM_UPDATE_GOLDEN"):
         GOLDEN.parent.mkdir(parents=True, exist_ok=True)
-        got.to_csv(GOLDEN, index=False, float_format="%.4f")
+        got.to_csv(GOLDEN, index=False, float_format="%.6f")
     want = pd.read_csv(GOLDEN)
     assert list(got.columns) == list(want.columns)
     np.testing.assert_allclose(got.to_numpy(), want.to_numpy(), atol=GOLDEN_ATOL_DB, rtol=0)
-    # the cross-checks of the docstring, on the golden values (4 decimals in the file)
-    g = want
-    assert (g.rlsfi_2d_db - g.rlsfi_1d_db).min() == pytest.approx(1.882, abs=1e-3)
-    assert (g.rlsfi_1d_db - g.input_db).min() == pytest.approx(0.534, abs=1e-3)
-    a = g[np.isclose(g.theta_int_deg, 90.0)].set_index("target_azimuth_deg")
-    b = g[np.isclose(g.theta_int_deg, 73.3)].set_index("target_azimuth_deg")
-    gain_change = {c: float(((b[c] - b.input_db) - (a[c] - a.input_db)).mean())
-                   for c in ("rlsfi_1d_db", "rlsfi_2d_db")}
-    assert gain_change["rlsfi_1d_db"] == pytest.approx(-0.777, abs=1e-3)
-    assert gain_change["rlsfi_2d_db"] == pytest.approx(-0.008, abs=1e-3)
-    fw = g[["input_db", "rlsfi_1d_db", "rlsfi_2d_db"]].to_numpy()
-    assert fw.min() >= -10 and fw.max() <= 35
-    assert g.input_si_sdr_db.abs().max() <= 2.23
-    assert 6.69 <= g.input_db.min() and g.input_db.max() <= 7.78
-    assert g.input_std_db.max() <= 0.18
-    assert 1.66 <= g.rlsfi_2d_std_db.min() and g.rlsfi_2d_std_db.max() <= 2.54
 
 
 def test_cached_rerun_is_identical_and_serial_equals_parallel(quick, tmp_path):

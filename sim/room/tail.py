@@ -15,9 +15,11 @@ The tail is synthesised frame by frame (:func:`tail_rir`; STFT, frame ``n_fft_ta
 bin f the microphone spectra are ``Y = sqrt(S_k(f)) L(f) Z`` with ``Z`` a vector of
 independent unit complex Gaussians, ``S_k(f) = sum_b g_b(f)^2 E_b(t_k)`` the
 histogram's per-band energy (linearly interpolated in time as pra does) spread over the
-band with the same octave filters, and ``L(f) L(f)^H = C(f)`` the head's diffuse-field
-cross-spectral matrix ``C(f) = (1/4pi) sum_m w_m H(f, u_m) H(f, u_m)^H`` over
-``n_tail_directions`` (1024) Fibonacci directions (:func:`diffuse_cross_spectra`). This
+band with the same octave filters, and ``L(f) = C(f)^(1/2)`` (the unique Hermitian
+square root, so the noise realisation does not depend on LAPACK's eigenvector phases;
+:func:`hermitian_sqrt`) of the head's diffuse-field cross-spectral matrix
+``C(f) = (1/4pi) sum_m w_m H(f, u_m) H(f, u_m)^H`` over ``n_tail_directions`` (1024)
+Fibonacci directions (:func:`diffuse_cross_spectra`). This
 is *identical in distribution* to summing M independent Gaussian noises, one per
 direction, each filtered by the head (``sum_m H_m X_m`` with ``X_m ~ CN(0, s/M)`` is
 ``CN(0, s C)``), but costs N instead of M noise streams. So the tail has the coherence
@@ -45,8 +47,8 @@ import numpy as np
 from sim.geometry import Directions, fibonacci_grid
 from sim.room.early import band_filters
 
-__all__ = ["tail_distance", "tail_directions", "diffuse_cross_spectra", "tail_mixing",
-           "tail_rir"]
+__all__ = ["tail_distance", "tail_directions", "diffuse_cross_spectra", "hermitian_sqrt",
+           "tail_mixing", "tail_rir"]
 
 
 def tail_distance(max_order: int, room_dims) -> float:
@@ -69,6 +71,30 @@ def diffuse_cross_spectra(head, freqs_hz, directions: Directions, distance: floa
     return np.einsum("fmn,fmk,m->fnk", H, H.conj(), w / (4 * np.pi))
 
 
+def hermitian_sqrt(C: np.ndarray) -> np.ndarray:
+    """The unique Hermitian positive semi-definite square root ``L = U sqrt(lam) U^H``
+    (``L L^H = L^2 = C``) of each Hermitian PSD matrix of ``C`` (F, N, N).
+
+    Why not ``U sqrt(lam)``: every eigenvector of ``eigh`` is defined only up to a unit
+    phase (and a degenerate eigenspace only up to a unitary), and LAPACK's choice
+    depends on the BLAS kernel (OpenBLAS Haswell vs SandyBridge flip some columns). Any
+    such ``L`` has ``L L^H = C``, but ``L Z`` is then a different noise realisation on
+    each machine. ``U sqrt(lam) U^H`` is a function of ``C`` alone, so the phases cancel.
+
+    Eigenvalues below ``N eps lam_max`` are set to zero: ``C`` is PSD by construction
+    (a positive sum of outer products), so negative ones are rounding (their ``sqrt``
+    would be NaN), and the eigenvectors of eigenvalues at the rounding level span a
+    near-null space LAPACK may rotate freely; their ``sqrt(lam) ~ 1e-8 sqrt(lam_max)``
+    would carry that arbitrary rotation into the tail. Zeroing them changes ``L L^H`` by
+    at most ``N eps lam_max``, the rounding error ``C`` has anyway.
+    """
+    lam, U = np.linalg.eigh(C)                                   # ascending
+    n = C.shape[-1]
+    floor = n * np.finfo(float).eps * np.maximum(lam[..., -1:], 0.0)
+    s = np.sqrt(np.where(lam > floor, lam, 0.0))
+    return np.matmul(U * s[..., None, :], np.conj(np.swapaxes(U, -1, -2)))
+
+
 def tail_mixing(room) -> np.ndarray:
     """The mixing matrices L(f) (F, N, Q) of :class:`~sim.room.HeadRoom` ``room``'s tail
     (``L L^H = C``), on the ``n_fft_tail`` grid."""
@@ -76,9 +102,7 @@ def tail_mixing(room) -> np.ndarray:
     f = np.arange(nt // 2 + 1) * room.fs / nt
     f[0] = f[1] * 1e-3
     if room.tail_method == "covariance":
-        C = room.diffuse_cross_spectra(f)
-        lam, U = np.linalg.eigh(C)
-        return U * np.sqrt(np.maximum(lam, 0.0))[:, None, :]            # (F, N, N)
+        return hermitian_sqrt(room.diffuse_cross_spectra(f))          # (F, N, N)
     d = room.tail_directions()
     H = np.asarray(room.head.transfer(f, d, room.tail_distance))       # (F, M, N)
     return np.transpose(H, (0, 2, 1)) * np.sqrt(d.weights / (4 * np.pi))
