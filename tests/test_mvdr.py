@@ -4,6 +4,8 @@ Measured values quoted in the comments are for the default head, look (90, 90) d
 fir_freqs(1024, 16000) unless stated otherwise.
 """
 
+import warnings
+
 import cvxpy as cp
 import numpy as np
 import pytest
@@ -107,20 +109,38 @@ def test_lcmv_drops_unreachable_nulls(head, field):
 
 
 def _cvxpy_mvdr(C, D, gamma):
-    """Independent reference: one complex SOCP, objective ||L w||^2 with C = L^H L."""
+    """Independent reference: one complex SOCP, objective ||L w||^2 with C = L^H L.
+
+    Clarabel's status flag is not trusted either way (at 500 Hz it says
+    ``optimal_inaccurate`` under one OpenBLAS kernel and ``optimal`` under another for
+    the same, equally good point): the caller judges the solution it returns.
+    """
     lam, U = np.linalg.eigh(C)
-    L = np.sqrt(np.maximum(lam, 0))[:, None] * U.conj().T
+    L = np.sqrt(np.maximum(lam, 0))[:, None] * U.conj().T      # any phases: ||L w|| unique
     N, K = D.shape
     w = cp.Variable(N, complex=True)
     cons = [D.T @ w == np.eye(K, 1)[:, 0], cp.sum_squares(w) <= 1 / gamma]
     prob = cp.Problem(cp.Minimize(cp.sum_squares(L @ w)), cons)
-    prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
-    assert prob.status == "optimal", prob.status
+    with warnings.catch_warnings():                 # "optimal_inaccurate": judged below
+        warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+        prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+    assert w.value is not None, f"Clarabel returned no point (status {prob.status})"
     return w.value
+
+
+def _violations(w, D, gamma):
+    """Largest constraint residual |D^T w - e1| and WNG excess gamma ||w||^2 - 1."""
+    e = np.eye(D.shape[1], 1)[:, 0]
+    return float(np.abs(D.T @ w - e).max()), float(gamma * np.sum(np.abs(w) ** 2) - 1.0)
 
 
 @pytest.mark.parametrize("nulls", [None, ((270.0, 90.0), (0.0, 60.0))])
 def test_agrees_with_cvxpy(head, field, nulls):
+    """Both solutions are judged: feasible (constraints and WNG bound), and ours has the
+    least objective, equal to Clarabel's to its tolerance. Measured (Haswell and
+    SandyBridge kernels): residuals <= 2.2e-15 (ours) and 9e-16 (Clarabel), WNG excess
+    <= 6.7e-16 (ours; Clarabel stays inside the ball, by up to 1.7e-9), objective
+    ours - Clarabel's between -2.0e-10 and +1.1e-15 relative."""
     d, C = field
     ks = [32, 64, 128, 256, 384, 512]                        # 500 Hz .. 8 kHz
     D = d[:, :, None]
@@ -132,9 +152,13 @@ def test_agrees_with_cvxpy(head, field, nulls):
     assert feasible.all() and active.any()
     for i, k in enumerate(ks):
         wr = _cvxpy_mvdr(C[k], D[k], gamma)
+        res, excess = _violations(w[i], D[k], gamma)
+        assert res <= 1e-13 and excess <= 1e-13, (k, res, excess)
+        res_r, excess_r = _violations(wr, D[k], gamma)
+        assert res_r <= 1e-8 and excess_r <= 1e-8, (k, res_r, excess_r)
         o, orf = (np.real(np.conj(x) @ C[k] @ x) for x in (w[i], wr))
-        assert abs(o - orf) / orf < 1e-9                    # measured <= 4e-11 (500 Hz)
-        assert o <= orf * (1 + 1e-9)                         # the exact solution is no worse
+        assert o <= orf * (1 + 1e-13), (k, o, orf)              # the exact solution is no worse
+        assert (orf - o) / orf < 1e-9, (k, o, orf)              # and Clarabel gets close
 
 
 @pytest.mark.parametrize("wng_db", [-20.0, -5.0])

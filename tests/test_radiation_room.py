@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -27,17 +28,39 @@ def _spec(h, n=8192):
     return np.fft.rfft(h, n=n, axis=-1)
 
 
-def test_first_order_patterns_bit_for_bit():
-    """The first-order patterns (and omni) give exactly the RIRs they gave before the
-    frequency-dependent path existed (tests/golden/first_order_rirs.npz, written by
-    that code; its values are checked against physics in tests/test_directivity.py)."""
-    gold = np.load(GOLDEN)
+#: Largest difference from the golden RIRs, relative to their peak. Measured: 2e-17 ..
+#: 3e-16 between OpenBLAS's Haswell and SandyBridge kernels on one machine, 1.1e-14
+#: between two machines (issue 18); the chain (pra's C++ image sources, FFTs, the
+#: tail's matrix products) is floating point, so not bit for bit.
+FIRST_ORDER_RTOL = 1e-13
+
+
+def test_first_order_patterns_match_the_golden_rirs():
+    """The first-order patterns (and omni) give the RIRs of tests/golden/first_order_rirs.npz.
+
+    The file was first written by the code before the frequency-dependent path existed
+    (so that path provably left the first-order patterns alone); its values are checked
+    against physics in tests/test_directivity.py. It was rewritten once when the diffuse
+    tail's mixing became the unique Hermitian square root (issue 18; the first 128
+    samples, before the tail starts, were bit-identical to the old file's). Regenerate
+    after a deliberate change with ``HEADROOM_UPDATE_GOLDEN=1 python -m pytest
+    tests/test_radiation_room.py -k golden``.
+    """
     room = HeadRoom(FreeFieldArray(TWO_MICS), t60=0.4, head_position=HEAD, mode="hybrid",
                     seed=11, rir_length_s=0.12)
-    assert np.array_equal(room.rir(SRC), gold["omni"])
+    got = {"omni": room.rir(SRC)}
     for p, f in (("subcardioid", (0.2, -0.7, 0.4)), ("cardioid", (-0.3, -0.9, -0.6)),
                  ("hypercardioid", (1.0, 0.2, 0.0))):
-        assert np.array_equal(room.rir(SRC, directivity=SourceDirectivity(p, f)), gold[p]), p
+        got[p] = room.rir(SRC, directivity=SourceDirectivity(p, f))
+    if os.environ.get("HEADROOM_UPDATE_GOLDEN"):
+        np.savez(GOLDEN, **got)
+    gold = np.load(GOLDEN)
+    assert sorted(gold.files) == sorted(got)
+    for p, h in got.items():
+        g = gold[p]
+        assert h.shape == g.shape, p
+        np.testing.assert_allclose(h, g, rtol=0, atol=FIRST_ORDER_RTOL * np.abs(g).max(),
+                                   err_msg=p)
 
 
 def test_anechoic_direct_path_gets_the_pattern():
