@@ -3,6 +3,7 @@ under another OpenBLAS kernel (sim.room.tail)."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -73,19 +74,24 @@ room = HeadRoom(default_head(), dimensions=(6.0, 5.0, 3.0), t60=0.4,
 np.save(sys.argv[1], room.rir((3.36, 3.4, 1.25)))
 """
 
-_ARCH = ("import numpy, scipy.linalg; from threadpoolctl import threadpool_info; "
-         "print(','.join(sorted({str(i.get('architecture')) for i in threadpool_info() "
-         "if i['internal_api'] == 'openblas'})))")
+
+def _compare_kernels():
+    """tools/compare_kernels.py as a module (its kernel helpers)."""
+    spec = importlib.util.spec_from_file_location("compare_kernels",
+                                                  ROOT / "tools" / "compare_kernels.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def _run(code, kernel, *args):
     env = dict(os.environ)
+    env.pop("OPENBLAS_CORETYPE", None)
     if kernel is not None:
         env["OPENBLAS_CORETYPE"] = kernel
     p = subprocess.run([sys.executable, "-c", code, *map(str, args)], cwd=ROOT, env=env,
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
-    return p.stdout.strip()
 
 
 def test_head_rir_is_the_same_under_another_openblas_kernel(tmp_path):
@@ -94,10 +100,9 @@ def test_head_rir_is_the_same_under_another_openblas_kernel(tmp_path):
     SandyBridge machine) agree to rounding: measured 2.9e-15 of the peak. With the
     tail's former ``U sqrt(lam)`` mixing, eigh's eigenvector phases differed between the
     kernels at some frequencies and so did the tail realisation: 4.0e-3 of the peak."""
-    own = _run(_ARCH, None)
-    other = "Haswell" if own.lower() == "sandybridge" else "SandyBridge"
-    if _run(_ARCH, other) == own:
-        pytest.skip(f"OpenBLAS runs its {own} kernel here whatever OPENBLAS_CORETYPE says")
+    other = _compare_kernels().other_kernel()
+    if other is None:
+        pytest.skip("OpenBLAS runs one kernel here whatever OPENBLAS_CORETYPE says")
     _run(_RIR, None, tmp_path / "own.npy")
     _run(_RIR, other, tmp_path / "other.npy")
     a, b = np.load(tmp_path / "own.npy"), np.load(tmp_path / "other.npy")

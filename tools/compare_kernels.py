@@ -8,16 +8,19 @@ hence a different rounding of every matrix product). This tool runs::
 
     python -m sim.run SCENARIO --quick --out OUT/<kernel> --cache OUT/<kernel>/cache
 
-once per kernel (separate caches, so neither reuses the other's RIRs or designs), then
-compares ``results.parquet`` column by column at full precision and prints the largest
-difference of each score column, with its scene. Exit status 0 when every column agrees
-within ``--atol-db``, 1 when one does not, 2 for a usage error (e.g. a kernel this CPU
-cannot run, which OpenBLAS would silently replace).
+once per kernel (separate caches, so neither reuses the other's RIRs or designs);
+``--npy-disable X86_V3`` also runs the second one with numpy's SIMD loops of those CPU
+features disabled (``NPY_DISABLE_CPU_FEATURES``: ufuncs such as exp, log, sin as on an
+older CPU). It then compares ``results.parquet`` column by column at full precision
+and prints the largest difference of each score column, with its scene. Exit status 0
+when every column agrees within ``--atol-db``, 1 when one does not, 2 for a usage error
+(e.g. a kernel this CPU cannot run, which OpenBLAS would silently replace).
 
 Usage::
 
     python tools/compare_kernels.py [SCENARIO] --out DIR [--kernels Haswell SandyBridge]
                                     [--atol-db 1e-4] [--workers N]
+                                    [--npy-disable FEATURES]
     python tools/compare_kernels.py --compare DIR_A DIR_B [--atol-db 1e-4]
 """
 
@@ -43,10 +46,14 @@ _ARCH = ("import numpy, scipy.linalg; from threadpoolctl import threadpool_info;
          "if i['internal_api'] == 'openblas'})))")
 
 
-def kernel_architecture(kernel: str) -> str:
+def kernel_architecture(kernel: str | None) -> str:
     """The OpenBLAS architecture(s) a Python started with ``OPENBLAS_CORETYPE=kernel``
-    really uses (OpenBLAS falls back silently to a kernel the CPU supports)."""
-    env = {**os.environ, "OPENBLAS_CORETYPE": kernel}
+    really uses (OpenBLAS falls back silently to a kernel the CPU supports); ``None``:
+    the machine's own choice."""
+    env = dict(os.environ)
+    env.pop("OPENBLAS_CORETYPE", None)
+    if kernel is not None:
+        env["OPENBLAS_CORETYPE"] = kernel
     p = subprocess.run([sys.executable, "-c", _ARCH], env=env, capture_output=True,
                        text=True, timeout=120)
     if p.returncode != 0:
@@ -54,15 +61,29 @@ def kernel_architecture(kernel: str) -> str:
     return p.stdout.strip()
 
 
-def run_quick(scenario: Path, out: Path, kernel: str, workers: int | None) -> Path:
-    """The quick study under one kernel, in ``out/<kernel>``; returns that folder."""
-    dest = out / kernel
+def other_kernel() -> str | None:
+    """An ``OPENBLAS_CORETYPE`` whose kernel differs from the one OpenBLAS picks on this
+    machine (SandyBridge, or Haswell on a SandyBridge CPU); None where OpenBLAS runs the
+    same kernel whatever it is told (e.g. not an x86 CPU)."""
+    own = kernel_architecture(None)
+    other = "Haswell" if own.lower() == "sandybridge" else "SandyBridge"
+    return None if kernel_architecture(other) == own else other
+
+
+def run_quick(scenario: Path, out: Path, kernel: str, workers: int | None,
+              npy_disable: str | None = None) -> Path:
+    """The quick study under one kernel (and numpy's SIMD features ``npy_disable``
+    disabled), in ``out/<kernel>[-npy-off-<features>]``; returns that folder."""
+    tag = f"-npy-off-{npy_disable.replace(' ', '-')}" if npy_disable else ""
+    dest = out / f"{kernel}{tag}"
     cmd = [sys.executable, "-m", "sim.run", str(scenario), "--quick", "--no-progress",
            "--out", str(dest), "--cache", str(dest / "cache")]
     if workers is not None:
         cmd += ["--workers", str(workers)]
     env = {**os.environ, "OPENBLAS_CORETYPE": kernel}
-    print(f"[{kernel}] {' '.join(cmd[1:])}", flush=True)
+    if npy_disable:
+        env["NPY_DISABLE_CPU_FEATURES"] = npy_disable
+    print(f"[{dest.name}] {' '.join(cmd[1:])}", flush=True)
     p = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
     if p.returncode != 0:
         tail = (p.stderr.strip().splitlines() or ["(no message)"])[-1]
@@ -105,11 +126,23 @@ def main(argv=None) -> int:
                    metavar=("A", "B"), help="OPENBLAS_CORETYPE values (default Haswell "
                    "SandyBridge)")
     p.add_argument("--compare", nargs=2, type=Path, metavar=("DIR_A", "DIR_B"),
-                   help="only compare two finished runs' results.parquet")
+                   help="only compare two finished runs' results.parquet (default: run "
+                   "the quick study under both kernels first)")
+    p.add_argument("--print-other-kernel", action="store_true",
+                   help="print an OPENBLAS_CORETYPE whose kernel differs from this "
+                   "machine's and exit (status 1 if there is none; default: off)")
     p.add_argument("--atol-db", type=float, default=1e-4,
                    help="largest allowed difference, dB (default 1e-4)")
-    p.add_argument("--workers", type=int, default=None, help="worker processes per run")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes per run (default: sim.run's)")
+    p.add_argument("--npy-disable", default=None, metavar="FEATURES",
+                   help="numpy CPU features to disable in the second run, e.g. X86_V3 "
+                   "(NPY_DISABLE_CPU_FEATURES; default: none)")
     args = p.parse_args(argv)
+    if args.print_other_kernel:
+        other = other_kernel()
+        print(other or "")
+        return 0 if other else 1
     if not 0 < args.atol_db < 10:
         raise ValueError(f"--atol-db must be in (0, 10) dB, got {args.atol_db}")
     if args.compare:
@@ -126,8 +159,10 @@ def main(argv=None) -> int:
                              f"{arch[args.kernels[0]]} kernel on this CPU, so the comparison "
                              "would measure nothing; pass two kernels this CPU supports")
         print("OpenBLAS kernels: " + ", ".join(f"{k} -> {v}" for k, v in arch.items()))
-        dirs = [run_quick(scenario.resolve(), args.out.resolve(), k, args.workers)
-                for k in args.kernels]
+        a, b = args.kernels
+        out = args.out.resolve()
+        dirs = [run_quick(scenario.resolve(), out, a, args.workers),
+                run_quick(scenario.resolve(), out, b, args.workers, args.npy_disable)]
     table = score_differences(_read(dirs[0]), _read(dirs[1]))
     with pd.option_context("display.width", 120, "display.float_format", "{:.3g}".format):
         print(table.to_string(index=False))
