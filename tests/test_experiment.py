@@ -57,12 +57,13 @@ MARGIN_2D_OVER_INPUT_DB = 2.5
 #: is deterministic (seeded speech order, seeded room tail, deterministic designs) and
 #: free of LAPACK's free choices (the tail's unique square root): re-runs on one
 #: machine agree bit for bit, and OpenBLAS's SandyBridge kernel instead of Haswell
-#: moves the per-scene scores by at most 3.0e-5 dB (the 2-D fwSegSNR; input 2e-11 dB),
-#: from the rounding of the 2-D design's ill-conditioned low-frequency Gram matrix
-#: (tools/compare_kernels.py). .ci/run checks this table under a second kernel. Any real
+#: moves this table by at most 5.3e-6 dB and a per-scene score (which a min/max column
+#: can carry) by at most 3.0e-5 dB (the 2-D fwSegSNR; input 2.4e-11 dB), from the
+#: rounding of the 2-D design's Gram matrix (tools/compare_kernels.py,
+#: docs/measurements.md). .ci/run checks this table under a second kernel. Any real
 #: change of a stage (speech material or levels, RIRs, head model, design, FIR, metric)
 #: moves at least one of the 238 numbers by far more.
-GOLDEN_ATOL_DB = 1e-4
+GOLDEN_ATOL_DB = 5e-5
 
 
 # ------------------------------------------------------------------------ fixtures
@@ -246,7 +247,7 @@ def test_golden_table(quick):
     * physical bounds: every value within fwSegSNR's [-10, 35] dB; the input SI-SDR
       within +-3 dB of 0 dB (measured 2.54 dB at most), as for equal-power sources at
       1.0 m and 1.0/1.044 m seen through head shadowing; the input fwSegSNR (measured
-      6.64..7.75 dB) within the range the paper reports at its input (5.0..8.1 dB); the
+      6.64..7.75 dB) within the range the study reports at its input (5.0..8.1 dB); the
       spread over interferer azimuths small at the input (std <= 0.32 dB, asserted
       < 0.5 dB) and larger for the 2-D output (1.72..2.62 dB), whose rejection depends
       on where the interferer falls in the sidelobes.

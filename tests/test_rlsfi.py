@@ -124,7 +124,15 @@ def test_random_G_fast_matches_cvxpy(seed, M, N, frac):
     wc, ci = solve_rlsfi(G, b, d, wng, "cvxpy")
     scale = max(np.sum(b ** 2), 1.0)
     assert np.all(np.abs(fi["objective"] - ci["objective"]) <= 1e-6 * np.maximum(ci["objective"], 1e-3 * scale))
-    assert np.all(fi["objective"] <= ci["objective"] + 1e-9 * scale)
+    # Clarabel's point is judged, not trusted: it may lie just outside the WNG ball
+    # (measured up to 1.1e-10 relative, seed 197891, M 3, N 2, frac 0), which lowers its
+    # objective by mu * violation to first order (mu: the bound's multiplier; there
+    # 1.832e-9 predicted, 1.837e-9 seen), so ours may exceed its value by that much.
+    gamma = 10 ** (wng / 10)
+    excess = np.maximum(np.sum(np.abs(wc) ** 2, axis=1) - 1 / gamma, 0.0)
+    assert np.all(gamma * excess <= 1e-8)
+    slack = np.where(excess > 0, fi["mu"] * excess, 0.0)
+    assert np.all(fi["objective"] <= ci["objective"] + 1.01 * slack + 1e-9 * scale)
     assert np.abs(np.sum(d * wf, axis=1) - 1).max() < 1e-8
     assert np.all(fi["wng_db"] >= wng - 1e-9)
     if M >= N:      # unique solution
