@@ -26,6 +26,8 @@ $(STAMP): pyproject.toml $(LOCK)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -r $(LOCK)
 	$(PY) -m pip install --quiet --no-deps -e '.[test]'
+	@# a dependency added to pyproject.toml but not yet to the lock fails here: make lock
+	$(PY) -m pip check
 	touch $(STAMP)
 
 venv: $(STAMP)
