@@ -215,12 +215,14 @@ def test_no_discontinuity_at_block_edges(room, renderer, speech, signal):
     hard = renderer.image(x, sch, "t", n_out=x.size, window="rectangular")
     for edges in (change * hop, (change - 1) * hop, change * hop - hop // 2):
         d, f = _edge_ratios(smooth, edges[edges < x.size - 500])
-        assert d < 1.5 and f < 1.5, (d, f)            # measured 0.54 .. 1.31
+        assert d < 1.5 and f < 1.5, (d, f)            # measured 0.51 .. 1.30
     d, f = _edge_ratios(hard, change * hop - hop // 2)
     if signal == "tones":
-        assert d > 4.0 and f > 50.0, (d, f)           # measured 6.3 and 336
+        # measured 3.6 and 305 (6.3 and 336 with the tail's former U sqrt(lam) mixing,
+        # another realisation: the step ratio depends on it)
+        assert d > 3.0 and f > 50.0, (d, f)
     else:
-        assert d > 1.5                                # measured 2.6
+        assert d > 1.5                                # measured 2.7 (2.6 before)
 
 
 def test_directional_talker_facing_along_its_path(room, renderer):
