@@ -45,8 +45,9 @@ lock:
 	rm -rf $(LOCKENV)
 	$(PYTHON) -m venv $(LOCKENV)
 	$(LOCKENV)/bin/pip install --quiet uv==$(UV_VERSION)
-	$(LOCKENV)/bin/uv pip compile --quiet pyproject.toml --extra test --python-version $(LOCK_PYTHON) \
-		--python-platform $(LOCK_PLATFORM) $(if $(UPGRADE),--upgrade) -o $(LOCK)
+	$(LOCKENV)/bin/uv pip compile --quiet pyproject.toml --extra test \
+		--python-version $(LOCK_PYTHON) --python-platform $(LOCK_PLATFORM) \
+		$(if $(UPGRADE),--upgrade) -o $(LOCK)
 	rm -rf $(LOCKENV)
 
 # The cache (designs and RIRs, bounded by HEADROOM_CACHE_SIZE, default 2G) and the
