@@ -57,7 +57,7 @@ def kernel_architecture(kernel: str | None) -> str:
     p = subprocess.run([sys.executable, "-c", _ARCH], env=env, capture_output=True,
                        text=True, timeout=120)
     if p.returncode != 0:
-        raise RuntimeError(f"could not ask OpenBLAS for its kernel: {p.stderr.strip()}")
+        raise ChildProcessError(f"could not ask OpenBLAS for its kernel: {p.stderr.strip()}")
     return p.stdout.strip()
 
 
@@ -87,7 +87,8 @@ def run_quick(scenario: Path, out: Path, kernel: str, workers: int | None,
     p = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
     if p.returncode != 0:
         tail = (p.stderr.strip().splitlines() or ["(no message)"])[-1]
-        raise RuntimeError(f"the quick study under {kernel} failed ({p.returncode}): {tail}")
+        raise ChildProcessError(f"the quick study under {kernel} failed (exit status "
+                                f"{p.returncode}): {tail}")
     return dest
 
 
