@@ -11,7 +11,7 @@ from scipy.signal import oaconvolve
 from sim.geometry import fibonacci_grid, rotation_matrix
 from sim.head import default_head
 from sim.motion import HeadMotion, MovingRenderer, Path, Sinusoid, Waypoints, pose_schedule
-from sim.room import HeadRoom, SourceDirectivity
+from sim.room import HeadRoom, Pose, SourceDirectivity
 from sim.speech import speech_signal
 
 FS = 16000
@@ -52,15 +52,18 @@ def _static(head, x, rotation=np.eye(3), position=None, source=SRC, **kw):
     return oaconvolve(r.rir(source)[:, :], x[None, :], axes=1)
 
 
-def test_pose_rir_is_the_static_rir(head, renderer):
-    """early + tail of a pose == HeadRoom.rir of a room built with that pose (bit for bit
-    for the omni source; the same code path for a cardioid facing the head)."""
+def test_pose_rir_is_the_static_rir(head, room, renderer):
+    """early + tail of a pose == HeadRoom.rir(pose=...) == HeadRoom.rir of a room built
+    with that pose, bit for bit (omni, and a cardioid facing the head)."""
     R = rotation_matrix(0.4, -0.2, 0.1)
     p = np.array([2.9, 2.3, 1.3])
     static = HeadRoom(head, t60=0.4, head_rotation=R, head_position=p)
-    np.testing.assert_array_equal(renderer.rir(SRC, R, p), static.rir(SRC))
-    d = SourceDirectivity.towards("cardioid", SRC, p)
-    np.testing.assert_array_equal(renderer.rir(SRC, R, p, d), static.rir(SRC, d))
+    for d in (None, SourceDirectivity.towards("cardioid", SRC, p)):
+        ref = static.rir(SRC, d)
+        parts = renderer.early_rir(SRC, Pose(p, R), d, exact=True) \
+            + renderer.tail_rir(SRC, p, d)
+        np.testing.assert_array_equal(parts, ref)
+        np.testing.assert_array_equal(room.rir(SRC, d, pose=Pose(p, R)), ref)
 
 
 def test_tail_is_the_same_for_every_head_rotation(head, renderer):
@@ -72,7 +75,7 @@ def test_tail_is_the_same_for_every_head_rotation(head, renderer):
     p = HeadRoom(head, t60=0.4).head_position
     a = HeadRoom(head, t60=0.4, head_rotation=R1).rir(SRC)
     b = HeadRoom(head, t60=0.4, head_rotation=R2).rir(SRC)
-    ea, eb = renderer.early_rir(SRC, R1, p), renderer.early_rir(SRC, R2, p)
+    ea, eb = renderer.early_rir(SRC, Pose(p, R1)), renderer.early_rir(SRC, Pose(p, R2))
     # a - ea and b - eb are the tails (equal to rounding: measured 2e-18 of a peak 0.1)
     np.testing.assert_allclose(a - ea, b - eb, rtol=0, atol=1e-14 * np.max(np.abs(a)))
     assert np.max(np.abs(ea - eb)) > 1e-3 * np.max(np.abs(ea))      # the early part differs
@@ -234,7 +237,7 @@ def test_directional_talker_facing_along_its_path(room, renderer):
     d = renderer.directivities(sch, "w", "cardioid", "path")
     np.testing.assert_allclose([di.facing for di in d], [(1.0, 0.0, 0.0)] * len(d))
     last = sch.n_poses - 1
-    k = [renderer.early_rir(sch.sources["w"][last], np.eye(3), hp, dd)
+    k = [renderer.early_rir(sch.sources["w"][last], Pose(hp, np.eye(3)), dd)
          for dd in (d[last], renderer.directivities(sch, "w", "cardioid", "head")[last])]
     r = np.linalg.norm(sch.sources["w"][last] - hp)
     n0 = int(r / 343.0 * FS)

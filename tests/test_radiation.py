@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import sofar
 from scipy.special import eval_legendre, j1, spherical_jn, spherical_yn
+from sofa_source import write_cap_sofa
 
 from sim.geometry import SPEED_OF_SOUND, Directions, fibonacci_grid
 from sim.head.sphere import RigidSphereHead, legendre_sum
@@ -199,43 +200,6 @@ def test_band_inverse_q_weights_the_band():
 
 
 # -------------------------------------------------------------------- measured
-def _write_cap_file(path, cap, view=(1.0, 0.0, 0.0), up=(0.0, 0.0, 1.0), n_dir=800,
-                    spherical=False, fs=16000, n_taps=128):
-    """A GeneralFIR file of the cap's pattern (delayed by 32 samples), receivers at 2 m
-    around a source at (1, 2, 3) with the given view/up."""
-    view, up = np.asarray(view, float), np.asarray(up, float)
-    left = np.cross(up, view)
-    g = fibonacci_grid(n_dir).vectors                          # local (front +x)
-    freqs = np.fft.rfftfreq(n_taps, 1 / fs)
-    D = cap.pattern(freqs, g[:, 0]) * np.exp(-2j * np.pi * freqs * 32 / fs)[:, None]
-    ir = np.fft.irfft(D.T, n=n_taps, axis=-1)[None]            # (1, R, N)
-    src = np.array([1.0, 2.0, 3.0])
-    world = g @ np.stack([view, left, up])                     # local -> file frame
-    s = sofar.Sofa("GeneralFIR")
-    s.Data_IR = ir
-    s.Data_SamplingRate = float(fs)
-    s.SourcePosition = src[None]
-    s.SourcePosition_Type, s.SourcePosition_Units = "cartesian", "metre"
-    s.add_variable("SourceView", view[None], "double", "IC")
-    s.add_variable("SourceUp", up[None], "double", "IC")
-    s.add_attribute("SourceView_Type", "cartesian")
-    s.add_attribute("SourceView_Units", "metre")
-    s.Data_Delay = np.zeros((1, n_dir))
-    rec = src + 2.0 * world
-    if spherical:
-        rel = rec - src
-        az = np.degrees(np.arctan2(rel[:, 1], rel[:, 0]))
-        el = np.degrees(np.arcsin(rel[:, 2] / 2.0))
-        s.ReceiverPosition = np.stack([az, el, np.full(len(az), 2.0)], 1) \
-            + 0.0  # positions relative to the source: the source sits at the origin
-        s.SourcePosition = np.zeros((1, 3))
-        s.ReceiverPosition_Type = "spherical"
-        s.ReceiverPosition_Units = "degree, degree, metre"
-    else:
-        s.ReceiverPosition = rec
-    s.EmitterPosition = np.zeros((1, 3))
-    sofar.write_sofa(str(path), s, compression=0)
-    return freqs, D
 
 
 @pytest.mark.parametrize("spherical", [False, True])
@@ -243,7 +207,7 @@ def test_measured_reads_back_the_model(tmp_path, spherical):
     cap = cap_preset("loudspeaker")
     view, up = (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
     path = tmp_path / "ls.sofa"
-    freqs, D = _write_cap_file(path, cap, view, up, spherical=spherical)
+    freqs, D = write_cap_sofa(path, cap, view, up, spherical=spherical)
     pat = MeasuredPattern.from_sofa(path)
     # the file's on-axis receiver: the model's pattern magnitudes at the grid directions
     g = fibonacci_grid(800).vectors
@@ -267,7 +231,7 @@ def test_measured_frame_follows_source_view(tmp_path):
     value towards +z, whatever the file's frame."""
     cap = cap_preset("loudspeaker")
     path = tmp_path / "v.sofa"
-    _write_cap_file(path, cap, view=(0.0, 1.0, 0.0), up=(1.0, 0.0, 0.0))
+    write_cap_sofa(path, cap, view=(0.0, 1.0, 0.0), up=(1.0, 0.0, 0.0))
     src = RadiatingSource(MeasuredPattern.from_sofa(path, interpolation="linear"),
                           facing=(0.0, 0.0, 1.0))
     r = src.response([4000.0], np.array([[0, 0, 1.0], [0, 0, -1.0], [1.0, 0, 0]]))[0]

@@ -264,8 +264,7 @@ def test_ism_order_from_the_rir_length_and_highpass():
 
     src = (2.2, 1.9, 1.5)
     h = room.rir(src)[0]
-    arr, _, _ = room.acoustics(src)
-    raw = early_rir(room, arr)[0]                  # the image model before the high-pass
+    raw = early_rir(room, room.acoustics(src).arrivals)[0]                  # the image model before the high-pass
     sos = butter(2, 10.0, btype="highpass", fs=room.fs, output="sos")
     np.testing.assert_allclose(h, sosfiltfilt(sos, raw), rtol=0, atol=1e-15)
     f = np.fft.rfftfreq(1 << 16, 1 / room.fs)

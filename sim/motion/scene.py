@@ -58,8 +58,9 @@ def simulate_moving_scene(scenario, scene, quick: bool = False, *, duration_s=No
     for s in scene.sources:
         facing = "path" if s.name in mo.sources and mo.sources[s.name].facing == "path" \
             else s.facing
-        images[s.name] = rend.image(dry[s.name], sch, s.name, n_out=n,
-                                    pattern=getattr(s, "directivity", "omni"), facing=facing)
+        spec = getattr(s, "directivity_spec", None) or getattr(s, "directivity", "omni")
+        images[s.name] = rend.image(dry[s.name], sch, s.name, n_out=n, directivity=spec,
+                                    facing=facing)
     h = scenario.head
     mixture = mix_images(images, scenario.fs, self_noise_snr_db=h.self_noise_snr_db,
                          mismatch=h.mismatch, seed=derive_seed(scenario.seed, "mix"),

@@ -21,6 +21,13 @@ How an RIR is built
    patterns (:mod:`sim.radiation`: the cap on a sphere, measured SOFA patterns) filter
    every image by ``D(f)`` of its emission direction, the tail by 1/Q per octave band.
 
+Poses and parts: ``rir(source, directivity, pose=Pose(position, rotation))`` is the RIR
+of the same room built with that head pose. A renderer of many poses
+(:class:`sim.motion.MovingRenderer`) asks for the parts (:mod:`sim.room.response`):
+:meth:`HeadRoom.acoustics` (pra's run, once per source and head position),
+:meth:`HeadRoom.early_rir` and :meth:`HeadRoom.tail_rir` given those acoustics
+(``rir == early_rir + tail_rir`` bit for bit) and :meth:`HeadRoom.early_length`.
+
 Determinism: pra's RNGs are seeded with ``pra.random.seed(seed)`` before its ISM / ray
 tracing (pra's ray directions are a deterministic Fibonacci set; its RNG is only used
 in inside-tests), and the tail noise is seeded by the seed and the source position, so
@@ -56,13 +63,8 @@ from sim.checks import check_memory, sampling_rate
 from sim.geometry import DEFAULT_FS, SPEED_OF_SOUND, Directions
 from sim.limits import CLEARANCE_M, MIN_FS_HZ, SHOEBOX_WALLS, short_of, within
 from sim.radiation.source import RadiatingSource
-from sim.room.directivity import (
-    DIRECTIVITY_PATTERNS,
-    SourceDirectivity,
-    image_emission,
-    image_gains,
-)
-from sim.room.early import Arrivals, band_filters, early_rir, image_sources, ism_highpass
+from sim.room.directivity import DIRECTIVITY_PATTERNS, SourceDirectivity, image_gains
+from sim.room.early import Arrivals, image_sources
 from sim.room.materials import (
     absorption_for_t60,
     band_coeffs,
@@ -71,16 +73,11 @@ from sim.room.materials import (
     t60_sabine,
 )
 from sim.room.mesh import load_room_mesh, mesh_polygons, mesh_wall_distance, polygon_area
-from sim.room.tail import (
-    diffuse_cross_spectra,
-    tail_directions,
-    tail_distance,
-    tail_mixing,
-    tail_rir,
-)
+from sim.room.response import Acoustics, Pose, early_response, tail_response
+from sim.room.tail import diffuse_cross_spectra, tail_directions, tail_distance, tail_mixing
 
-__all__ = ["HeadRoom", "SourceDirectivity", "DIRECTIVITY_PATTERNS", "DEFAULT_DIMENSIONS",
-           "DEFAULT_HEAD_POSITION", "DEFAULT_T60", "SHOEBOX_WALLS"]
+__all__ = ["HeadRoom", "Pose", "Acoustics", "SourceDirectivity", "DIRECTIVITY_PATTERNS",
+           "DEFAULT_DIMENSIONS", "DEFAULT_HEAD_POSITION", "DEFAULT_T60", "SHOEBOX_WALLS"]
 
 #: The default lab room (6 m x 5 m x 3 m, 90 m^3, a plausible small lab).
 DEFAULT_DIMENSIONS = (6.0, 5.0, 3.0)
@@ -276,8 +273,8 @@ class HeadRoom:
                 raise ValueError(f"ray_tracing_params: unknown keys {sorted(unknown)}")
             rt.update(ray_tracing_params)
         self.ray_tracing_params = rt
-        self._tail_mix = None
-        self._air = None
+        # memoised, pose-independent results, shared with the posed() copies
+        self._shared: dict = {}
 
     def _check_memory(self):
         """Refuse an image-source order or an RIR length whose arrays cannot fit."""
@@ -370,10 +367,10 @@ class HeadRoom:
 
     def air_coefficients(self) -> np.ndarray:
         """pra's air absorption coefficients per octave band (1/m, energy), memoised."""
-        if self._air is None:
+        if "air" not in self._shared:
             room = self._pra_room(0, False, air=True)
-            self._air = np.asarray(room.air_absorption, dtype=float)
-        return self._air
+            self._shared["air"] = np.asarray(room.air_absorption, dtype=float)
+        return self._shared["air"]
 
     # ------------------------------------------------------------------ public API
     def check_source(self, source_position) -> np.ndarray:
@@ -386,26 +383,98 @@ class HeadRoom:
                              f"{CLEARANCE_M} m margin)")
         return s
 
-    def rir(self, source_position,
-            directivity: SourceDirectivity | RadiatingSource | None = None) -> np.ndarray:
-        """Head-related RIR from a point source to the N microphones, (N, T) float64.
+    def rir(self, source_position, directivity=None, *, pose: Pose | None = None
+            ) -> np.ndarray:
+        """Head-related RIR from a point source to the N microphones, (N, T) float64:
+        :meth:`early_rir` + :meth:`tail_rir`.
 
         ``directivity``: a :class:`SourceDirectivity` or a frequency-dependent
         :class:`sim.radiation.source.RadiatingSource` (None: omnidirectional); see
-        :mod:`sim.room.directivity`. Non-omni patterns need a shoebox room.
+        :mod:`sim.room.directivity`. Non-omni patterns need a shoebox room. ``pose``: a
+        :class:`Pose` (head centre and/or rotation) replacing the room's own: the RIR
+        of a room built with that pose.
         """
+        d = self._directivity(directivity)
+        room = self._at(pose)
+        ac = room.acoustics(source_position)
+        out = early_response(room, ac, d)
+        if ac.histogram is not None:
+            out += tail_response(room, ac, d)
+        return out
+
+    def early_rir(self, source_position, directivity=None, *, pose: Pose | None = None,
+                  acoustics: Acoustics | None = None) -> np.ndarray:
+        """The early part of :meth:`rir` (direct path + image sources), (N, T): the
+        whole RIR outside hybrid mode. ``acoustics``: :meth:`acoustics` of this source
+        computed before (or :meth:`Acoustics.mirrored`), to skip the image-source run;
+        in a mesh room it must be for the pose's head position (visibility)."""
+        d = self._directivity(directivity)
+        room = self._at(pose)
+        s = room.check_source(source_position)
+        if acoustics is None:
+            acoustics = room.acoustics(s, tail=False)
+        elif not np.array_equal(acoustics.source, s) or (
+                self._mesh is not None
+                and not np.array_equal(acoustics.head_position, room.head_position)):
+            raise ValueError("acoustics: computed for another source position (or, in a "
+                             "mesh room, another head position); pass acoustics(source)")
+        return early_response(room, acoustics, d)
+
+    def tail_rir(self, source_position, directivity=None, *, pose: Pose | None = None,
+                 acoustics: Acoustics | None = None, noise_position=None) -> np.ndarray:
+        """The diffuse tail of :meth:`rir`, (N, T); zeros outside hybrid mode. It
+        depends on the head position, not on the rotation, and on the directivity only
+        through the radiated power (1/Q). ``acoustics``: :meth:`acoustics` with the tail
+        for this source and head position; ``noise_position``: the position that seeds
+        the tail noise (default the source's: that of :meth:`rir`)."""
+        d = self._directivity(directivity)
+        room = self._at(pose)
+        if self.mode != "hybrid":
+            return np.zeros((self.head.n_mics, self.n_samples))
+        s = room.check_source(source_position)
+        if acoustics is None:
+            acoustics = room.acoustics(s)
+        elif (acoustics.histogram is None or not np.array_equal(acoustics.source, s)
+              or not np.array_equal(acoustics.head_position, room.head_position)):
+            raise ValueError("acoustics: computed without the tail or for another source "
+                             "or head position; pass acoustics(source, pose=pose)")
+        return tail_response(room, acoustics, d, noise_position)
+
+    def early_length(self, acoustics: Acoustics, *, pose: Pose | None = None) -> int:
+        """Samples after which :meth:`early_rir` of ``acoustics`` at ``pose`` is zero:
+        the last arrival's short filter ends there (the whole RIR when high-passed)."""
+        arr = acoustics.arrivals
+        if self.mode == "ism" and self.ism_highpass:
+            return self.n_samples
+        if not len(arr.orders):
+            return 1
+        hp = self.head_position if pose is None or pose.position is None \
+            else np.asarray(pose.position, dtype=float)
+        r = np.linalg.norm(arr.positions - hp, axis=1)
+        start = int(np.floor(np.max(r) / self.c * self.fs)) - self.pre_delay
+        return int(min(self.n_samples, max(1, start + self.n_fft_short)))
+
+    def _directivity(self, directivity):
+        """The directivity the response applies (None for an omni source)."""
         if directivity is not None and not isinstance(directivity, (SourceDirectivity,
                                                                     RadiatingSource)):
             raise TypeError(f"directivity must be a SourceDirectivity, a RadiatingSource or "
                             f"None, got {type(directivity).__name__}")
         if directivity is None or directivity.is_omni:
-            return self._rir(source_position)
+            return None
         if self._mesh is not None:
             name = getattr(directivity, "pattern", None) or directivity.name
             raise ValueError(f"directivity {name!r}: directional sources are "
                              "not supported in mesh rooms (only in shoeboxes); use pattern "
                              "'omni'")
-        return self._rir(source_position, directivity)
+        return directivity
+
+    def _at(self, pose: Pose | None) -> "HeadRoom":
+        if pose is None:
+            return self
+        if not isinstance(pose, Pose):
+            raise TypeError(f"pose must be a sim.room.Pose, got {type(pose).__name__}")
+        return self.posed(pose.rotation, pose.position)
 
     def image_gains(self, source, images, directivity: SourceDirectivity) -> np.ndarray:
         """The pattern value of each shoebox image (K, 3) of ``source``
@@ -429,48 +498,28 @@ class HeadRoom:
             r.head_rotation = R
         return r
 
-    def acoustics(self, source_position, tail: bool = True):
-        """What :meth:`rir` renders for an omni source: its arrivals (image sources, or
-        the direct path) and, in hybrid mode with ``tail``, the ray tracer's energy
-        histogram (B, bins) and its bin size in samples (else None, None)."""
-        s = self.check_source(source_position)
+    def acoustics(self, source_position, tail: bool = True, *,
+                  pose: Pose | None = None) -> Acoustics:
+        """pra's part of :meth:`rir` (:class:`Acoustics`): the arrivals (image sources,
+        or the direct path) of the source heard at the head position of ``pose`` (the
+        rotation plays no part) and, in hybrid mode with ``tail``, the ray tracer's
+        energy histogram."""
+        room = self._at(pose)
+        s = room.check_source(source_position)
+        hp = room.head_position
         pra.random.seed(self.seed)
-        hist, hbss = None, None
         if self.mode == "anechoic":
-            return Arrivals.direct(s), hist, hbss
-        room = self._pra_room(self.max_order, self.mode == "hybrid")
-        room.add_microphone(self.head_position)
-        room.add_source(s)
-        room.image_source_model()
-        arr = image_sources(room, s)
+            return Acoustics(s, hp, Arrivals.direct(s))
+        pr = self._pra_room(self.max_order, self.mode == "hybrid")
+        pr.add_microphone(hp)
+        pr.add_source(s)
+        pr.image_source_model()
+        arr = image_sources(pr, s)
         if self.mode == "hybrid" and tail:
-            room.ray_tracing()
-            hist = np.asarray(room.rt_histograms[0][0][0], dtype=float)
-            hbss = room.rt_args["hist_bin_size_samples"]
-        return arr, hist, hbss
-
-    def _rir(self, source_position, directivity=None) -> np.ndarray:
-        s = self.check_source(source_position)
-        arr, hist, hbss = self.acoustics(s)
-        radiating = isinstance(directivity, RadiatingSource)
-        if radiating and len(arr.orders):
-            e = image_emission(self.dimensions, self.head_position, s, arr.positions)
-            arr = Arrivals(arr.positions, arr.damping, arr.orders, e, directivity)
-        elif directivity is not None and len(arr.orders):
-            g = self.image_gains(s, arr.positions, directivity)
-            arr = Arrivals(arr.positions, arr.damping * g[:, None], arr.orders)
-        out = early_rir(self, arr)
-        if self.mode == "ism" and self.ism_highpass:
-            out = ism_highpass(out, self.fs)
-        if hist is not None:
-            inv_q = None
-            if radiating:                             # radiated power per octave band
-                inv_q = directivity.band_inverse_q(
-                    band_filters(self.filter_bank, self.fs, self.n_fft_tail), self.fs)
-            elif directivity is not None:
-                hist = hist / directivity.q           # radiated power (directivity module)
-            out += tail_rir(self, hist, hbss, s, inv_q)
-        return out
+            pr.ray_tracing()
+            return Acoustics(s, hp, arr, np.asarray(pr.rt_histograms[0][0][0], dtype=float),
+                             pr.rt_args["hist_bin_size_samples"])
+        return Acoustics(s, hp, arr)
 
     def head_frame_directions(self, vectors) -> Directions:
         """Room-frame vectors (K, 3) -> head-frame directions of arrival."""
@@ -494,6 +543,6 @@ class HeadRoom:
 
     def tail_mixing(self) -> np.ndarray:
         """The tail's mixing matrices (F, N, Q), memoised (:func:`sim.room.tail.tail_mixing`)."""
-        if self._tail_mix is None:
-            self._tail_mix = tail_mixing(self)
-        return self._tail_mix
+        if "tail_mixing" not in self._shared:
+            self._shared["tail_mixing"] = tail_mixing(self)
+        return self._shared["tail_mixing"]

@@ -46,7 +46,7 @@ from sim.motion.steering import (
     polynomial_coords,
     steering_looks,
 )
-from sim.room import SourceDirectivity
+from sim.radiation.spec import make_directivity
 from sim.scenario import derive_seed, load_scenario
 from sim.scene import build_head, build_room
 from sim.study.designs import TransferMemo, design_cached, polynomial_branches_cached
@@ -160,8 +160,8 @@ def run_motion_study(scenario, quick: bool = False, out_dir=None, progress: bool
         for name, key in wanted:
             sch = source_schedule(scenario, name, key, n, hp)
             face = "path" if name in mo.sources and mo.sources[name].facing == "path" else None
-            img = rend.image(dry[name], sch, name, n_out=n, pattern=plan.source_directivity,
-                             facing=face)
+            img = rend.image(dry[name], sch, name, n_out=n,
+                             directivity=plan.source_directivity, facing=face)
             images[(name, key)] = img if gains is None else apply_mic_gains(img, gains)
             schedules[(name, key)] = sch
             bar.update(1)
@@ -169,8 +169,7 @@ def run_motion_study(scenario, quick: bool = False, out_dir=None, progress: bool
     # the same scenes with the head still: the reference of the motion's cost
     static = {}
     for name, key in wanted:
-        h = room.rir(key, **({} if plan.source_directivity == "omni" else {
-            "directivity": SourceDirectivity.towards(plan.source_directivity, key, hp)}))
+        h = room.rir(key, make_directivity(plan.source_directivity, key, hp))
         img = oaconvolve(h, dry[name][None, :], axes=1)[:, :n]
         static[(name, key)] = img if gains is None else apply_mic_gains(img, gains)
     timings["images_s"] = time.perf_counter() - t0
