@@ -5,18 +5,24 @@ full linear convolution (``scipy.signal.oaconvolve``); for the talker's level be
 it, the cap model's own pattern (:class:`sim.radiation.cap.SphericalCap`).
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import trimesh
+import yaml
 from scipy.signal import oaconvolve, welch
 from sofa_source import write_cap_sofa
 
+from sim.cache import Cache
 from sim.geometry import rotation_matrix
 from sim.head import default_head
 from sim.motion import HeadMotion, MovingRenderer, Waypoints, pose_schedule
 from sim.radiation.cap import cap_preset
 from sim.radiation.spec import DirectivitySpec, make_directivity
 from sim.room import HeadRoom, Pose
+from sim.scenario import load_scenario
+from sim.study.motion import run_motion_study
 
 FS = 16000
 SRC = np.array([3.05, 3.45, 1.2])            # 1 m in front of the default head
@@ -188,3 +194,35 @@ def test_parts_refuse_acoustics_of_another_source_or_pose(room):
         room.tail_rir(SRC, acoustics=full)
     with pytest.raises(TypeError, match="sim.room.Pose"):
         room.rir(SRC, pose=np.eye(3))
+
+
+def _still_study(tmp_path, directivity):
+    """turning_head.yaml cut to one scene and 1.5 s, delay-and-sum only, with the head
+    never moving and both talkers given ``directivity``."""
+    root = Path(__file__).resolve().parents[1]
+    d = yaml.safe_load((root / "scenarios" / "turning_head.yaml").read_text())
+    d["speech"]["quick_duration_s"] = 1.5
+    d["study"].update(target_azimuths_deg=[120], interferer_azimuths_deg=[45],
+                      interferer_theta_deg=[90.0], source_directivity=directivity)
+    d["beamformer"].update(methods=["das"], fir_length=128)
+    d["motion"] = {"head": {"yaw_deg": 0.0}, "steering": ["fixed", "bank"]}
+    p = tmp_path / "still.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return load_scenario(p)
+
+
+@pytest.mark.parametrize("directivity", ["talker", {"pattern": "cap", "radius_m": 0.1,
+                                                     "half_angle_deg": 40.0}])
+def test_moving_study_of_a_still_head_with_radiating_talkers(tmp_path, directivity):
+    """The moving-head study with radiating talkers (it refused them before): a head
+    that never moves gives the still head's numbers in every steering mode -- the
+    renderer's images equal the study's static RIRs (HeadRoom.rir) with the pattern."""
+    res = run_motion_study(_still_study(tmp_path, directivity), quick=True, progress=False,
+                           cache=Cache(enabled=False))
+    df = res.scenes.set_index("steering")
+    cols = [c for c in df.columns if c.endswith("_db")]
+    assert len(cols) == 4                                   # input, das; fwSegSNR, SI-SDR
+    for st in ("fixed", "bank"):
+        # measured: equal to 0.9e-12 .. 1.6e-12 dB (FFT rounding)
+        np.testing.assert_allclose(df.loc[st, cols].to_numpy(float),
+                                   df.loc["static", cols].to_numpy(float), atol=1e-11)

@@ -137,8 +137,7 @@ class MovingRenderer:
             return self._pra(s, head_position, False)
         if self._template is None:
             self._template = self._pra(s, head_position, False)
-        s = room.check_source(s) if head_position is None else \
-            room.posed(position=head_position).check_source(s)
+        s = room.posed(position=head_position).check_source(s)
         return self._template.mirrored(room.dimensions, s)
 
     def early_rir(self, source, pose: Pose, directivity=None,
