@@ -9,8 +9,10 @@ Every method is reached through :func:`beamforming.design_weights` by its name i
 :data:`beamforming.METHODS` (``--list`` prints them with their parameters); ``--wng``,
 ``--beamwidth`` and ``--grid-step`` go to every method that has such a parameter.
 ``--dim 1d|2d|both`` is the older spelling of ``--method rlsfi_1d`` / ``rlsfi_2d`` /
-both. ``--head`` is ``default`` (:func:`sim.head.sphere.default_head`) or ``sofa:PATH``
-(a measured head, :class:`sim.head.sofa.SofaHead`).
+both. ``--head`` is ``default`` (:func:`sim.head.sphere.default_head`), ``layout:NAME``
+(a named layout, e.g. ``layout:ears``, the study's array), ``positions:PATH[:exact]`` (a
+sphere fitted to a positions CSV), ``freefield:NAME`` or ``sofa:PATH`` (a measured head),
+all through :func:`sim.head.factory.head_from_spec`, the factory of the scenarios' heads.
 
 Outputs in ``--out`` per method:
 
@@ -46,10 +48,10 @@ from beamforming.polynomial_methods import POLYNOMIAL_METHODS, design_of
 from beamforming.registry import METHODS, default_transfer, design_weights, method_params
 from sim.blas import blas_threads
 from sim.geometry import DEFAULT_FS, Directions, sphere_grid
-from sim.head import SofaHead, default_head
+from sim.head.factory import HEAD_LAYOUTS, cli_head
 from sim.mix import write_wav
 
-__all__ = ["load_head", "main", "Design"]
+__all__ = ["main", "Design"]
 
 #: ``--dim`` (the older option) -> method names.
 DIM_METHODS = {"1d": ["rlsfi_1d"], "2d": ["rlsfi_2d"], "both": ["rlsfi_1d", "rlsfi_2d"]}
@@ -74,15 +76,6 @@ class Design:
         if self.wng_bound_db is None:
             return np.zeros(self.freqs_hz.size, bool)
         return np.abs(self.wng_db - self.wng_bound_db) <= 1e-6
-
-
-def load_head(spec: str, fs: float = DEFAULT_FS):
-    """``"default"`` -> default rigid-sphere head; ``"sofa:PATH"`` -> ``SofaHead(PATH)``."""
-    if spec == "default":
-        return default_head()
-    if spec.startswith("sofa:"):
-        return SofaHead(spec[5:], fs=fs)
-    raise ValueError(f"--head must be 'default' or 'sofa:PATH', got {spec!r}")
 
 
 def _write_csv(path, columns: dict):
@@ -127,7 +120,10 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--fs", type=float, default=float(DEFAULT_FS),
                     help=f"sampling rate, Hz (default {DEFAULT_FS})")
     ap.add_argument("--head", default="default",
-                    help="'default' (rigid sphere, 12 mics) or 'sofa:PATH' (default default)")
+                    help="'default' (sim.head.default_head), 'layout:NAME' ("
+                         f"{', '.join(HEAD_LAYOUTS)}), 'positions:PATH[:exact]' (a sphere "
+                         "fitted to a CSV of x_m, y_m, z_m), 'freefield:NAME' or 'sofa:PATH' "
+                         "(default default)")
     ap.add_argument("--out", default="reports/design",
                     help="output directory (default reports/design)")
     ap.add_argument("--no-figures", action="store_true",
@@ -214,7 +210,7 @@ def _main(argv=None) -> int:
     _check_options(args)
 
     out = writable_dir(args.out, "--out")
-    head = load_head(args.head, args.fs)
+    head = cli_head(args.head, args.fs)
     look = Directions.from_degrees(*args.look)
     freqs = fir_freqs(args.length, args.fs)
     check_memory(2 * freqs.size * sphere_grid(5.0).n * head.n_mics * 16,
@@ -232,7 +228,7 @@ def _main(argv=None) -> int:
     designs, labels = {}, {}
     print(f"designs: look phi = {args.look[0]:g} deg, theta = {args.look[1]:g} deg, "
           f"L = {args.length}, fs = {args.fs:g} Hz, {head.n_mics} mics, methods "
-          f"{', '.join(methods)}")
+          f"{', '.join(methods)}\nhead: {head.describe()}")
     for method in methods:
         params = _params(args, method)
         full = dict(method_params(method), **params)

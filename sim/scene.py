@@ -32,9 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.head.freefield import FreeFieldArray
-from sim.head.sofa import SofaHead
-from sim.head.sphere import RigidSphereHead, default_mic_directions
+from sim.head.factory import make_head
 from sim.mix import Mixture, mix
 from sim.radiation.source import RadiatingSource
 from sim.radiation.spec import make_directivity
@@ -47,7 +45,7 @@ __all__ = ["build_head", "build_room", "scene_rirs", "simulate_scene", "source_d
 
 
 def build_head(cfg, fs: int | None = None):
-    """The head model of a scenario (or of its ``head`` section).
+    """The head model of a scenario (or of its ``head`` section): the one head factory.
 
     Parameters
     ----------
@@ -60,7 +58,8 @@ def build_head(cfg, fs: int | None = None):
     -------
     HeadModel
         ``RigidSphereHead`` (model ``sphere``), ``FreeFieldArray`` (``freefield``: the
-        same microphone layout at ``radius_m`` without the head) or ``SofaHead``. The
+        same microphone positions without the head) or ``SofaHead``, made by
+        :func:`sim.head.factory.make_head` from :meth:`HeadConfig.head_options`. The
         sphere and free-field models give their transfer functions for a point source
         at ``design_distance_m`` (plane waves if null) unless a caller asks for
         another distance, as the room simulation does for every arrival.
@@ -70,17 +69,7 @@ def build_head(cfg, fs: int | None = None):
         cfg = cfg.head
     if not isinstance(cfg, HeadConfig):
         raise TypeError(f"build_head needs a Scenario or HeadConfig, got {type(cfg).__name__}")
-    fs = 16000 if fs is None else fs
-    if cfg.model == "sofa":
-        head = SofaHead(cfg.sofa_path, fs=fs, interpolation=cfg.sofa_interpolation)
-    else:
-        dirs = cfg.mic_directions or default_mic_directions()
-        if cfg.model == "sphere":
-            head = RigidSphereHead(radius=cfg.radius_m, mic_directions=dirs,
-                                   source_distance=cfg.design_distance_m)
-        else:
-            head = FreeFieldArray(cfg.radius_m * dirs.vectors,
-                                  source_distance=cfg.design_distance_m)
+    head = make_head(**cfg.head_options(), fs=16000 if fs is None else fs)
     if cfg.n_mics is not None and head.n_mics != cfg.n_mics:
         raise ValueError(f"head.n_mics: is {cfg.n_mics} but the {cfg.model} head has "
                          f"{head.n_mics} microphones")

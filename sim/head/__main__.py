@@ -1,4 +1,4 @@
-"""``python -m sim.head --out reports/head``: the default head's layout and figures."""
+"""``python -m sim.head [--head SPEC] --out reports/head``: a head's layout and figures."""
 
 from __future__ import annotations
 
@@ -13,14 +13,15 @@ from sim.head.figures import (
     plot_head_layout,
     plot_transfer_magnitude,
 )
-from sim.head.sphere import default_head
+from sim.head.factory import HEAD_LAYOUTS, cli_head
 
 
 def layout_table(head) -> str:
     """The microphone layout as a text table (index, azimuth, theta, x, y, z)."""
     d = head.mic_directions
     rows = [f"{'mic':>3}  {'phi_deg':>7}  {'theta_deg':>9}  {'x_m':>8}  {'y_m':>8}  {'z_m':>8}"]
-    for i, (p, t, (x, y, z)) in enumerate(zip(d.azimuth_deg, d.theta_deg, head.mic_positions)):
+    for i, (p, t, (x, y, z)) in enumerate(zip(d.azimuth_deg, d.theta_deg,
+                                             head.mic_positions_m)):
         rows.append(f"{i:>3}  {p:7.1f}  {t:9.1f}  {x:8.4f}  {y:8.4f}  {z:8.4f}")
     return "\n".join(rows)
 
@@ -32,6 +33,10 @@ def main(argv=None) -> int:
 
 def _parser() -> Parser:
     ap = Parser(prog="python -m sim.head", description=__doc__)
+    ap.add_argument("--head", default="default",
+                    help="'default' (sim.head.default_head), 'layout:NAME' ("
+                         f"{', '.join(HEAD_LAYOUTS)}) or 'positions:PATH[:exact]' (a sphere "
+                         "fitted to a CSV of x_m, y_m, z_m) (default default)")
     ap.add_argument("--out", type=Path, default=Path("reports/head"),
                     help="output folder for the PNGs (default: reports/head)")
     return ap
@@ -39,10 +44,12 @@ def _parser() -> Parser:
 
 def _main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    head = default_head()
+    head = cli_head(args.head)
+    if not hasattr(head, "mic_directions"):
+        raise ValueError(f"--head {args.head}: not a rigid-sphere head (pass default, "
+                         "layout:NAME or positions:PATH)")
     front, left = frontmost_mic(head), leftmost_mic(head)
-    print(f"default head: rigid sphere, radius {head.radius} m, {head.n_mics} microphones, "
-          f"source distance {head.source_distance} m")
+    print(f"head: {head.describe()}")
     print(layout_table(head))
     print(f"frontmost microphone: {front}; leftmost microphone: {left}")
     writable_dir(args.out, "--out")

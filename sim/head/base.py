@@ -16,8 +16,8 @@ of its N microphones:
   a measured head was measured). Models that cannot vary the distance document what
   they do with it.
 
-Attributes every model has: ``mic_positions`` (N, 3) in metres in the head frame and
-``n_mics``.
+Attributes every model has: ``mic_positions_m`` (N, 3) in metres in the head frame (also
+as ``mic_positions``), ``n_mics``, and ``describe() -> str``, one line for reports.
 """
 
 from __future__ import annotations
@@ -39,7 +39,12 @@ class HeadModel(Protocol):
     mic_positions: np.ndarray
 
     @property
+    def mic_positions_m(self) -> np.ndarray: ...
+
+    @property
     def n_mics(self) -> int: ...
+
+    def describe(self) -> str: ...
 
     def transfer(self, freqs_hz, directions: Directions, distance=None) -> np.ndarray: ...
 
@@ -78,5 +83,6 @@ def nearest_mic(head, direction: Directions) -> int:
 
 def frontmost_mic(head) -> int:
     """Index of the microphone nearest the facing direction +y of the head frame (the
-    study's input microphone); microphone 0 (forehead) for the default head."""
+    study's input microphone): microphone 0 (forehead) of ``nao_like``, LOCATA's
+    microphone 2 (index 1) of ``ears``."""
     return nearest_mic(head, FRONT)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -67,11 +67,14 @@ class FreeFieldArray:
         Default source distance in metres; ``None`` (plane waves) by default.
     c : float
         Speed of sound, m/s.
+    layout : str
+        Where the positions come from (for :meth:`describe`).
     """
 
     mic_positions: np.ndarray
     source_distance: float | None = None
     c: float = SPEED_OF_SOUND
+    layout: str = field(default="", repr=False)
 
     def __post_init__(self):
         pos = np.atleast_2d(np.asarray(self.mic_positions, dtype=float))
@@ -83,6 +86,20 @@ class FreeFieldArray:
     def n_mics(self) -> int:
         """Number of microphones N."""
         return self.mic_positions.shape[0]
+
+    @property
+    def mic_positions_m(self) -> np.ndarray:
+        """Microphone positions (N, 3) in the head frame, metres."""
+        return self.mic_positions
+
+    def describe(self) -> str:
+        """One line for reports: microphones, their extent, layout, distance."""
+        extent = 1e3 * float(np.max(np.linalg.norm(self.mic_positions, axis=1)))
+        src = ("plane waves" if self.source_distance is None
+               else f"designed for a source at {self.source_distance:g} m")
+        name = f" ({self.layout})" if self.layout else ""
+        return (f"free field (no head), {self.n_mics} microphones{name} within "
+                f"{extent:.1f} mm of the centre, {src}")
 
     def transfer(self, freqs_hz, directions: Directions, distance=None) -> np.ndarray:
         """Complex transfer functions, shape (F, M, N); see :func:`free_field_transfer`."""

@@ -476,6 +476,18 @@ class SofaHead:
             self._tau = gd / self.fs - self.delay
         return self._tau
 
+    @property
+    def mic_positions_m(self) -> np.ndarray:
+        """Receiver positions (N, 3) in the head frame, metres."""
+        return self.mic_positions
+
+    def describe(self) -> str:
+        """One line for reports: file, receivers, directions, distance, interpolation."""
+        return (f"SOFA head {self.path.name} ({self.convention}), {self.n_mics} receivers, "
+                f"{self.directions.n} measured directions at "
+                f"{self.measurement_distance:g} m, fs {self.fs:g} Hz, "
+                f"{self.interpolation} interpolation")
+
     def __repr__(self) -> str:
         return (f"SofaHead({self.path.name!r}, {self.convention}, M={self.directions.n}, "
                 f"N={self.n_mics}, fs={self.fs:g}, interpolation={self.interpolation!r})")

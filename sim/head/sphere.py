@@ -80,14 +80,17 @@ import numpy as np
 from sim.checks import check_freqs, positive_number
 from sim.geometry import SPEED_OF_SOUND, Directions
 from sim.head.base import check_distance
+from sim.head.sphere_radial import radial_factors
 
 __all__ = [
     "DEFAULT_RADIUS",
     "DEFAULT_SOURCE_DISTANCE",
     "DEFAULT_MIC_DEG",
+    "DEFAULT_LAYOUT",
     "TOL",
     "RigidSphereHead",
     "default_head",
+    "nao_like_head",
     "default_mic_directions",
     "sphere_coefficients",
     "legendre_sum",
@@ -96,6 +99,8 @@ __all__ = [
 
 #: Head radius of the default head, m (average adult / NAO-sized head).
 DEFAULT_RADIUS = 0.0875
+#: The named layout (:data:`sim.head.factory.HEAD_LAYOUTS`) of :func:`default_head`.
+DEFAULT_LAYOUT = "nao_like"
 #: Source distance of the study's measurements, m.
 DEFAULT_SOURCE_DISTANCE = 1.1
 #: Absolute bound on the neglected tail of the series (units of the centre pressure).
@@ -111,8 +116,8 @@ _FREQ_BLOCK = 64
 #: Above this many distinct source distances the per-direction (batched) path is used.
 _MAX_GROUPS = 8
 
-#: Default microphone layout, (azimuth phi, polar angle theta) in degrees, see
-#: :func:`default_head`.
+#: The invented microphone layout ``nao_like``, (azimuth phi, polar angle theta) in degrees, see
+#: :func:`nao_like_head`.
 DEFAULT_MIC_DEG = np.array([
     (90.0, 85.0),    # 0  forehead centre: the frontmost microphone
     (60.0, 70.0),    # 1  front right, upper
@@ -253,73 +258,132 @@ def static_limit(mu, rho) -> np.ndarray:
     return 2 / d - np.log(arg) / rho
 
 
+#: Memos of the coefficients and of the radial factors (a few entries each: a chunk of
+#: per-direction coefficients can take :data:`_BLOCK_BYTES`).
 _COEFF_MEMO: OrderedDict = OrderedDict()
-_COEFF_MEMO_SIZE = 8
+_RADIAL_MEMO: OrderedDict = OrderedDict()
+_MEMO_SIZE = 8
 
 
-def _coefficients(x, n_terms, rho):
-    """:func:`sphere_coefficients` and :func:`_orders_needed`, memoised on the inputs:
-    a rotating head asks for the same frequencies and distances at every pose (only
-    the cosines change), and the radial series is most of the cost."""
-    key = (x.tobytes(), int(n_terms), None if rho is None else np.asarray(rho).tobytes())
-    hit = _COEFF_MEMO.get(key)
+def _memoised(memo: OrderedDict, key, compute):
+    """``compute()``, kept for the last :data:`_MEMO_SIZE` keys: a rotating head (and
+    every design of a study) asks for the same frequencies and distances again and again
+    (only the cosines change), and the radial series is most of the cost."""
+    hit = memo.get(key)
     if hit is None:
-        c = sphere_coefficients(x, n_terms, rho)
-        hit = (c, _orders_needed(c))
-        _COEFF_MEMO[key] = hit
-        if len(_COEFF_MEMO) > _COEFF_MEMO_SIZE:
-            _COEFF_MEMO.popitem(last=False)
+        hit = memo[key] = compute()
+        if len(memo) > _MEMO_SIZE:
+            memo.popitem(last=False)
     else:
-        _COEFF_MEMO.move_to_end(key)
+        memo.move_to_end(key)
     return hit
 
 
-def _surface_response(x: np.ndarray, mu: np.ndarray, rho: np.ndarray | None) -> np.ndarray:
-    """H for ka values ``x`` (F,), cosines ``mu`` (M, N), rho None or (M,). (F, M, N)."""
+def _coefficients(x, n_terms, rho):
+    """:func:`sphere_coefficients` and :func:`_orders_needed`, memoised on the inputs."""
+    def compute():
+        c = sphere_coefficients(x, n_terms, rho)
+        return c, _orders_needed(c)
+
+    key = (x.tobytes(), int(n_terms), None if rho is None else np.asarray(rho).tobytes())
+    return _memoised(_COEFF_MEMO, key, compute)
+
+
+def _radial(x, n_terms, ratio):
+    """:func:`sim.head.sphere_radial.radial_factors` for at least ``n_terms`` orders,
+    memoised on the inputs; the orders are rounded up to a multiple of 64 so that calls
+    with different source distances (the room's image sources) share one entry."""
+    n = -(-int(n_terms) // 64) * 64
+    key = (x.tobytes(), n, ratio.tobytes())
+    return _memoised(_RADIAL_MEMO, key, lambda: radial_factors(x, n, ratio))
+
+
+def _sum_block(cb: np.ndarray, p: np.ndarray, g: np.ndarray | None) -> np.ndarray:
+    """``sum_n cb[f, n] g[f, n, i] P_n[n, m, i]`` -> (Fb, Mc, N); ``g`` None: all ones.
+
+    ``cb`` (Fb, nb) complex, ``p`` (nb, Mc, N), ``g`` (Fb, nb, N) real or None."""
+    nb, n_dir, n_mic = p.shape
+    if g is None:
+        flat = p.reshape(nb, -1)
+        return (cb.real @ flat + 1j * (cb.imag @ flat)).reshape(-1, n_dir, n_mic)
+    out = np.empty((cb.shape[0], n_dir, n_mic), dtype=complex)
+    for i in range(n_mic):                    # the radial factor differs per microphone
+        ci = cb * g[:, :, i]
+        out[:, :, i] = ci.real @ p[:, :, i] + 1j * (ci.imag @ p[:, :, i])
+    return out
+
+
+def _needed(c: np.ndarray, need: np.ndarray, g: np.ndarray | None) -> np.ndarray:
+    """Orders needed with the microphones' radial factors (``g`` (F, n, N)) included."""
+    if g is None:
+        return need
+    return _orders_needed(c * np.abs(g[:, None, :c.shape[-1]]).max(axis=-1))
+
+
+def _surface_response(x: np.ndarray, mu: np.ndarray, rho: np.ndarray | None,
+                      ratio: np.ndarray | None = None) -> np.ndarray:
+    """H for ka values ``x`` (F,), cosines ``mu`` (M, N), rho None or (M,). (F, M, N).
+
+    ``ratio`` (N,): microphone radius over sphere radius (>= 1; None: on the surface),
+    through the radial factors of :mod:`sim.head.sphere_radial`."""
     n_f = x.size
     n_dir, n_mic = mu.shape
     out = np.empty((n_f, n_dir, n_mic), dtype=complex)
     if n_dir == 0 or n_f == 0:
         return out
-    x_max = float(x.max())
+    t_max = 1.0 if ratio is None else float(ratio.max())
+    x_max = float(x.max()) * t_max           # the series converges like that of k r_max
+    g = None
+    if ratio is not None:
+        g = _radial(x, _n_terms(x_max, None if rho is None else float(rho.max()) * t_max),
+                    ratio)
     if rho is None:
         groups = [(None, np.arange(n_dir))]
     else:
         uniq, inv = np.unique(rho, return_inverse=True)
-        if uniq.size <= _MAX_GROUPS:
-            groups = [(uniq[i:i + 1], np.flatnonzero(inv == i)) for i in range(uniq.size)]
-        else:
-            groups = None
-    if groups is not None:
-        for rho_g, idx in groups:
-            nt = _n_terms(x_max, None if rho_g is None else float(rho_g[0]))
-            c, need = _coefficients(x, nt, rho_g)
-            c = c[:, 0, :]                                         # (F, nt)
-            n_use = int(need.max())
-            step = max(1, _BLOCK_BYTES // (8 * n_use * n_mic))   # directions per chunk
-            for s in range(0, idx.size, step):
-                sel = idx[s:s + step]
-                p = _legendre(mu[sel].ravel(), n_use)            # (n_use, Mc*N)
-                for f0 in range(0, n_f, _FREQ_BLOCK):
-                    fb = slice(f0, f0 + _FREQ_BLOCK)
-                    nb = int(need[fb].max())
-                    cb = c[fb, :nb]
-                    blk = cb.real @ p[:nb] + 1j * (cb.imag @ p[:nb])
-                    out[fb, sel] = blk.reshape(-1, sel.size, n_mic)
-        return out
-    # Many distinct distances: per-direction coefficients, batched matrix products.
-    nt_all = _n_terms(x_max, float(rho.max()))
+        if uniq.size > _MAX_GROUPS:
+            _per_direction(out, x, x_max, mu, rho, t_max, g)
+            return out
+        groups = [(uniq[i:i + 1], np.flatnonzero(inv == i)) for i in range(uniq.size)]
+    for rho_g, idx in groups:
+        nt = _n_terms(x_max, None if rho_g is None else float(rho_g[0]) * t_max)
+        c, need = _coefficients(x, nt, rho_g)
+        need = _needed(c, need, g)
+        c = c[:, 0, :]                                         # (F, nt)
+        n_use = int(need.max())
+        step = max(1, _BLOCK_BYTES // (8 * n_use * n_mic))   # directions per chunk
+        for s in range(0, idx.size, step):
+            sel = idx[s:s + step]
+            p = _legendre(mu[sel], n_use)                      # (n_use, Mc, N)
+            for f0 in range(0, n_f, _FREQ_BLOCK):
+                fb = slice(f0, f0 + _FREQ_BLOCK)
+                nb = int(need[fb].max())
+                out[fb, sel] = _sum_block(c[fb, :nb], p[:nb],
+                                          None if g is None else g[fb, :nb])
+    return out
+
+
+def _per_direction(out, x, x_max, mu, rho, t_max, g) -> None:
+    """Many distinct distances: per-direction coefficients, batched matrix products."""
+    n_f, n_dir, n_mic = out.shape
+    nt_all = _n_terms(x_max, float(rho.max()) * t_max)
     step = max(1, _BLOCK_BYTES // (16 * n_f * nt_all))
     for s in range(0, n_dir, step):
         sel = np.arange(s, min(s + step, n_dir))
-        nt = _n_terms(x_max, float(rho[sel].max()))
+        nt = _n_terms(x_max, float(rho[sel].max()) * t_max)
         c, need = _coefficients(x, nt, rho[sel])                 # (F, Mc, nt)
-        n_use = int(need.max())
+        n_use = int(_needed(c, need, g).max())
         p = _legendre(mu[sel], n_use).transpose(1, 0, 2)         # (Mc, n, N)
         ct = c[:, :, :n_use].transpose(1, 0, 2)                  # (Mc, F, n)
-        res = np.matmul(ct.real, p) + 1j * np.matmul(ct.imag, p)  # (Mc, F, N)
+        if g is None:
+            res = np.matmul(ct.real, p) + 1j * np.matmul(ct.imag, p)  # (Mc, F, N)
+        else:
+            res = np.empty((sel.size, n_f, n_mic), dtype=complex)
+            for i in range(n_mic):
+                ci = ct * g[None, :, :n_use, i]
+                res[:, :, i] = (np.matmul(ci.real, p[:, :, i:i + 1])
+                                + 1j * np.matmul(ci.imag, p[:, :, i:i + 1]))[..., 0]
         out[:, sel] = res.transpose(1, 0, 2)
-    return out
 
 
 # ----------------------------------------------------------------------------------
@@ -337,15 +401,23 @@ class RigidSphereHead:
         Directions of the N microphones from the centre (default: the 12 of
         :data:`DEFAULT_MIC_DEG`).
     source_distance : float, optional
-        Default source distance from the centre in metres (> radius); ``None`` (or
-        ``np.inf``): plane waves.
+        Default source distance from the centre in metres (> radius and > every
+        microphone radius); ``None`` (or ``np.inf``): plane waves.
     c : float
         Speed of sound, m/s.
+    mic_radii : array_like, shape (N,), optional
+        Each microphone's distance from the centre in metres, each >= ``radius``: the
+        exact field at that radius (:mod:`sim.head.sphere_radial`). ``None``: every
+        microphone on the surface.
+    layout : str
+        Where the layout comes from (for :meth:`describe`), e.g. ``"nao_like"`` or a
+        positions file with its fit.
 
     Attributes
     ----------
-    mic_positions : ndarray, shape (N, 3)
-        ``radius * mic_directions.vectors``, head frame, metres.
+    mic_positions, mic_positions_m : ndarray, shape (N, 3)
+        ``mic_radii * mic_directions.vectors`` (``radius`` on the surface), head frame,
+        metres.
 
     Examples
     --------
@@ -361,6 +433,10 @@ class RigidSphereHead:
     mic_directions: Directions = field(default_factory=default_mic_directions)
     source_distance: float | None = None
     c: float = SPEED_OF_SOUND
+    # not in repr: repr(head) of the surface heads stays as before (reports keep it);
+    # describe() names both
+    mic_radii: np.ndarray | None = field(default=None, repr=False)
+    layout: str = field(default="", repr=False)
     mic_positions: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -376,14 +452,53 @@ class RigidSphereHead:
         if not np.isfinite(c) or c <= 0:
             raise ValueError(f"speed of sound c must be finite and > 0, got {self.c!r}")
         object.__setattr__(self, "c", c)
+        radii = self._check_radii(r)
         if self.source_distance is not None and np.isposinf(self.source_distance):
             object.__setattr__(self, "source_distance", None)
         if self.source_distance is not None:
-            d = check_distance(self.source_distance, 1, minimum=r)
+            d = check_distance(self.source_distance, 1, minimum=self.outer_radius)
             object.__setattr__(self, "source_distance", float(d[0]))
-        pos = r * self.mic_directions.vectors
+        pos = (r if radii is None else radii[:, None]) * self.mic_directions.vectors
         pos.setflags(write=False)
         object.__setattr__(self, "mic_positions", pos)
+
+    def _check_radii(self, r: float) -> np.ndarray | None:
+        """The microphone radii as a read-only (N,) array (None: on the surface)."""
+        if self.mic_radii is None:
+            return None
+        radii = np.array(self.mic_radii, dtype=float).reshape(-1)
+        if radii.shape != (self.mic_directions.n,):
+            raise ValueError(f"mic_radii must have one radius per microphone "
+                             f"({self.mic_directions.n}), got shape {radii.shape}")
+        if not np.all(np.isfinite(radii)) or np.any(radii < r * (1 - 1e-12)):
+            i = int(np.argmin(np.where(np.isfinite(radii), radii, -np.inf)))
+            raise ValueError(f"mic_radii: microphone {i} at {radii[i]:g} m is inside the "
+                             f"sphere of radius {r:g} m (the series holds for r >= radius)")
+        radii = np.maximum(radii, r)
+        radii.setflags(write=False)
+        object.__setattr__(self, "mic_radii", radii)
+        return radii
+
+    @property
+    def outer_radius(self) -> float:
+        """Largest distance of a microphone (or the surface) from the centre, m."""
+        return self.radius if self.mic_radii is None else float(np.max(self.mic_radii))
+
+    @property
+    def mic_positions_m(self) -> np.ndarray:
+        """Microphone positions (N, 3) in the head frame, metres."""
+        return self.mic_positions
+
+    def describe(self) -> str:
+        """One line for reports: radius, microphones, placement, layout, distance."""
+        where = ("on the surface" if self.mic_radii is None else
+                 f"at their own radii {1e3 * self.mic_radii.min():.1f}.."
+                 f"{1e3 * self.mic_radii.max():.1f} mm")
+        src = ("plane waves" if self.source_distance is None
+               else f"designed for a source at {self.source_distance:g} m")
+        name = f" ({self.layout})" if self.layout else ""
+        return (f"rigid sphere, radius {1e3 * self.radius:.1f} mm, {self.n_mics} "
+                f"microphones{name} {where}, {src}")
 
     @classmethod
     def from_positions(cls, positions, radius: float | None = DEFAULT_RADIUS,
@@ -426,7 +541,8 @@ class RigidSphereHead:
         directions : Directions
             M directions of arrival (from the head towards the source).
         distance : float or array_like of shape (M,), optional
-            Source distance(s) from the centre in metres, each > radius; ``np.inf``
+            Source distance(s) from the centre in metres, each > :attr:`outer_radius`;
+            ``np.inf``
             (also per entry) means a plane wave. ``None``: ``self.source_distance``
             (``None`` there means plane waves).
 
@@ -447,17 +563,18 @@ class RigidSphereHead:
             if np.all(plane):
                 d = None                              # all plane waves
             else:
-                d = np.where(plane, 2.0 * self.radius, d)  # placeholder, checked below
-            r = check_distance(d, directions.n, minimum=self.radius)
+                d = np.where(plane, 2.0 * self.outer_radius, d)  # placeholder, checked below
+            r = check_distance(d, directions.n, minimum=self.outer_radius)
             if r is not None:
                 rho = np.where(np.broadcast_to(plane, r.shape), 0.0, self.radius / r)
         mu = np.clip(directions.vectors @ self.mic_directions.vectors.T, -1.0, 1.0)
         x = 2 * np.pi * f * self.radius / self.c
-        return _surface_response(x, mu, rho)
+        ratio = None if self.mic_radii is None else self.mic_radii / self.radius
+        return _surface_response(x, mu, rho, ratio)
 
 
-def default_head() -> RigidSphereHead:
-    """The default 12-microphone head (NAO-like), point source at 1.1 m.
+def nao_like_head() -> RigidSphereHead:
+    """The invented 12-microphone head (layout ``nao_like``), point source at 1.1 m.
 
     Radius 0.0875 m; the study measured its robot head at 1.1 m, hence
     ``source_distance = 1.1``. Microphones sit on the upper and side parts of the head
@@ -483,4 +600,13 @@ def default_head() -> RigidSphereHead:
 
     Seven microphones have x < 0 (left), three x > 0 (right), two lie near x = 0.
     """
-    return RigidSphereHead(DEFAULT_RADIUS, default_mic_directions(), DEFAULT_SOURCE_DISTANCE)
+    return RigidSphereHead(DEFAULT_RADIUS, default_mic_directions(), DEFAULT_SOURCE_DISTANCE,
+                           layout="nao_like")
+
+
+def default_head() -> RigidSphereHead:
+    """The default head: the named layout :data:`DEFAULT_LAYOUT` of
+    :data:`sim.head.factory.HEAD_LAYOUTS` (``nao_like``: :func:`nao_like_head`)."""
+    from sim.head.factory import layout_head  # the factory builds on this module
+
+    return layout_head(DEFAULT_LAYOUT)

@@ -14,6 +14,8 @@ import numpy as np
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from sim.geometry import Directions, rotation_matrix
+from sim.head.factory import HEAD_LAYOUTS, make_head
+from sim.head.measured import PLACEMENTS
 from sim.limits import MAX_LEVEL_DB, MIN_ABSORPTION
 from sim.radiation.measured import INTERPOLATIONS
 from sim.radiation.spec import DirectivitySpec
@@ -158,9 +160,17 @@ class MismatchConfig(Section):
 
 
 class HeadConfig(Section):
-    """The head (or free-field array) carrying the microphones."""
+    """The head (or free-field array) carrying the microphones.
+
+    The microphones of ``sphere`` and ``freefield``: a named ``layout``
+    (:data:`sim.head.factory.HEAD_LAYOUTS`), a ``positions_file`` (CSV of x_m, y_m, z_m: a
+    fitted sphere, :mod:`sim.head.measured`), ``mic_directions_deg`` on ``radius_m``, or
+    by default the invented ``nao_like`` layout on ``radius_m``."""
 
     model: Literal["sphere", "sofa", "freefield"] = "sphere"
+    layout: str | None = None
+    positions_file: str | None = None
+    placement: Literal[PLACEMENTS] = "project"
     sofa_path: str | None = None
     sofa_interpolation: Literal["nearest", "spherical_harmonics"] = "nearest"
     radius_m: float = Field(DEFAULT_HEAD_RADIUS_M, gt=0)
@@ -192,6 +202,18 @@ class HeadConfig(Section):
     def _sofa(cls, v, info: ValidationInfo):
         return existing_file(v, info, "SOFA")
 
+    @field_validator("positions_file")
+    @classmethod
+    def _positions(cls, v, info: ValidationInfo):
+        return existing_file(v, info, "positions")
+
+    @field_validator("layout")
+    @classmethod
+    def _layout(cls, v):
+        if v is not None and v not in HEAD_LAYOUTS:
+            raise ValueError(f"unknown layout {v!r} (known: {', '.join(HEAD_LAYOUTS)})")
+        return v
+
     @field_validator("mic_directions_deg")
     @classmethod
     def _mics(cls, v):
@@ -218,9 +240,10 @@ class HeadConfig(Section):
         if self.model == "sofa":
             if self.sofa_path is None:
                 problems.append((("sofa_path",), "required for model 'sofa'"))
-            if self.mic_directions_deg is not None:
-                problems.append((("mic_directions_deg",), "a SOFA head defines its own "
-                                 "microphones; remove mic_directions_deg"))
+            for key in ("mic_directions_deg", "layout", "positions_file"):
+                if getattr(self, key) is not None:
+                    problems.append(((key,), f"a SOFA head defines its own microphones; "
+                                     f"remove {key}"))
             if self.sofa_path is not None and self.n_mics is not None:
                 n = sofa_receivers(self.sofa_path)
                 if isinstance(n, str):
@@ -228,6 +251,8 @@ class HeadConfig(Section):
                 elif n != self.n_mics:
                     problems.append((("n_mics",), f"is {self.n_mics} but the SOFA file has "
                                      f"{n} receivers"))
+        elif self.measured_layout is not None:
+            problems += self._measured_problems()
         else:
             if self.sofa_path is not None:
                 problems.append((("sofa_path",), f"only used with model 'sofa' (model is "
@@ -244,6 +269,48 @@ class HeadConfig(Section):
         if problems:
             raise Problems(problems)
         return self
+
+    @property
+    def measured_layout(self) -> str | None:
+        """The field that names measured positions (``positions_file``, or ``layout``
+        when the named layout has a positions file), or None."""
+        if self.positions_file is not None:
+            return "positions_file"
+        if self.layout is not None and HEAD_LAYOUTS[self.layout] is not None:
+            return "layout"
+        return None
+
+    def _measured_problems(self) -> list:
+        """Conflicting keys, and the head built once (file read, sphere fitted)."""
+        problems = []
+        for key in ("sofa_path", "mic_directions_deg", "layout"):
+            if key != self.measured_layout and getattr(self, key) is not None:
+                problems.append(((key,), f"remove it: the microphones come from "
+                                 f"{self.measured_layout}"))
+        if problems:
+            return problems
+        try:
+            head = make_head(**self.head_options())
+        except ValueError as exc:
+            return [((self.measured_layout,), str(exc).splitlines()[0])]
+        if self.n_mics is not None and self.n_mics != head.n_mics:
+            problems.append((("n_mics",), f"is {self.n_mics} but {self.measured_layout} has "
+                             f"{head.n_mics} microphones"))
+        return problems
+
+    def head_options(self) -> dict:
+        """The keyword arguments of :func:`sim.head.factory.make_head` (without ``fs``).
+
+        ``radius_m`` goes to a measured layout only when the scenario gives it (it then
+        replaces the fitted radius)."""
+        radius = self.radius_m
+        if self.measured_layout is not None and "radius_m" not in self.model_fields_set:
+            radius = None
+        return dict(model=self.model, layout=self.layout, positions_file=self.positions_file,
+                    placement=self.placement, radius_m=radius,
+                    mic_directions=self.mic_directions,
+                    design_distance_m=self.design_distance_m, sofa_path=self.sofa_path,
+                    sofa_interpolation=self.sofa_interpolation)
 
     @property
     def rotation(self) -> np.ndarray:
