@@ -343,3 +343,14 @@ def test_fibonacci_positions_give_a_working_head(tmp_path):
     np.testing.assert_allclose(head.mic_positions_m, 0.07 * g.vectors, atol=1e-9)
     H = head.transfer([0.0, 1000.0], FRONT)
     assert H.shape == (2, 1, 16) and np.allclose(H[0], 1.0 + 0.0j, atol=0.2)
+
+
+@needs_ears
+def test_the_default_switch_is_one_constant(monkeypatch):
+    """The lead's switch to the study's array: DEFAULT_LAYOUT = "ears" in sim.head.sphere."""
+    import sim.head.sphere as sphere
+
+    monkeypatch.setattr(sphere, "DEFAULT_LAYOUT", "ears")
+    head = default_head()
+    np.testing.assert_array_equal(head.mic_positions_m, layout_head("ears").mic_positions_m)
+    assert frontmost_mic(head) == 1 and head.source_distance == 1.1

@@ -18,6 +18,7 @@ from sim.head.sphere import (
     RigidSphereHead,
     _n_terms,
     default_head,
+    nao_like_head,
     legendre_sum,
     sphere_coefficients,
     static_limit,
@@ -148,7 +149,7 @@ def test_symmetry_plus_minus_theta_and_reciprocity_of_directions():
 
 
 def test_point_source_tends_to_plane_wave():
-    head = default_head()
+    head = nao_like_head()
     grid = sphere_grid(30.0)
     f = [200.0, 1000.0, 4000.0, 8000.0]
     plane = RigidSphereHead(head.radius, head.mic_directions).transfer(f, grid)
@@ -198,7 +199,7 @@ def test_truncation_accuracy_against_twice_the_terms():
 
 def test_per_direction_distances():
     """Many distinct distances (batched path) equal direction-by-direction results."""
-    head = default_head()
+    head = nao_like_head()
     dirs = sphere_grid(45.0)[:12]
     dist = np.linspace(0.12, 3.0, dirs.n)
     f = [0.0, 500.0, 5000.0]
@@ -213,7 +214,7 @@ def test_per_direction_distances():
 
 
 def test_full_grid_shape_and_sanity():
-    head = default_head()
+    head = nao_like_head()
     f = np.fft.rfftfreq(1024, 1 / 16000)
     H = head.transfer(f, sphere_grid())
     assert H.shape == (513, 2522, 12) and H.dtype == complex
@@ -222,8 +223,8 @@ def test_full_grid_shape_and_sanity():
     assert 0.05 < mag.min() and mag.max() < 2.5
 
 
-def test_default_head_layout():
-    head = default_head()
+def test_nao_like_layout():
+    head = nao_like_head()
     assert head.n_mics == 12 and head.radius == A and head.source_distance == 1.1
     np.testing.assert_allclose(np.linalg.norm(head.mic_positions, axis=1), A, rtol=1e-12)
     assert np.all(head.mic_directions.theta_deg <= 120.0)
@@ -236,7 +237,7 @@ def test_default_head_layout():
 
 
 def test_from_positions():
-    head = default_head()
+    head = nao_like_head()
     h2_ = RigidSphereHead.from_positions(head.mic_positions, source_distance=1.1)
     np.testing.assert_allclose(h2_.mic_positions, head.mic_positions, atol=1e-15)
     h3 = RigidSphereHead.from_positions(2 * head.mic_positions, radius=None)
@@ -256,7 +257,7 @@ def test_bad_radius(radius):
 
 
 def test_bad_inputs():
-    head = default_head()
+    head = nao_like_head()
     with pytest.raises(ValueError, match="freqs_hz"):
         head.transfer([-1.0, 100.0], FRONT)
     with pytest.raises(ValueError, match="freqs_hz"):
@@ -281,9 +282,9 @@ def test_figures_and_cli(tmp_path, capsys):
     from sim.head.__main__ import main
     from sim.head.figures import frontmost_mic, leftmost_mic
 
-    head = default_head()
+    head = nao_like_head()
     assert frontmost_mic(head) == 0 and head.mic_directions.azimuth_deg[leftmost_mic(head)] > 150
-    assert main(["--out", str(tmp_path)]) == 0
+    assert main(["--head", "layout:nao_like", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "phi_deg" in out and len([ln for ln in out.splitlines() if ln[:3].strip().isdigit()]) >= 12
     for name in ("head_layout.png", "transfer_magnitude.png"):

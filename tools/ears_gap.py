@@ -165,6 +165,14 @@ def part_cues():
     print(f"ITD (200-1500 Hz phase slope): KEMAR max {1e6 * np.abs(itd_k).max():.0f} us, "
           f"sphere max {1e6 * np.abs(itd_s).max():.0f} us; sphere - KEMAR rms {rms:.0f} us, "
           f"max |.| {np.abs(d).max():.0f} us")
+    ears = layout_head("ears", source_distance=kemar.measurement_distance)
+    pair = [int(np.argmin(ears.mic_positions_m[:, 0])), int(np.argmax(ears.mic_positions_m[:, 0]))]
+    ears_pair = RigidSphereHead(ears.radius, ears.mic_directions[pair], ears.source_distance)
+    itd_e, ild_e = cues(ears_pair.transfer(f, dirs), f)
+    print(f"EARS sphere, leftmost/rightmost pair (LOCATA mics {pair[0] + 1}, {pair[1] + 1}, "
+          f"{1e3 * np.ptp(ears.mic_positions_m[pair, 0]):.0f} mm apart in x): ITD max "
+          f"{1e6 * np.abs(itd_e).max():.0f} us, ILD 4-8 kHz max "
+          f"{np.abs(ild_e[4000.0]).max():.1f} dB")
     for b0 in ild_k:
         e = ild_s[b0] - ild_k[b0]
         print(f"ILD {b0:g}-{2 * b0:g} Hz: KEMAR max {np.abs(ild_k[b0]).max():.1f} dB, sphere "

@@ -197,15 +197,11 @@ class HeadConfig(Section):
     def _pos(cls, v):
         return point(v)
 
-    @field_validator("sofa_path")
+    @field_validator("sofa_path", "positions_file")
     @classmethod
-    def _sofa(cls, v, info: ValidationInfo):
-        return existing_file(v, info, "SOFA")
-
-    @field_validator("positions_file")
-    @classmethod
-    def _positions(cls, v, info: ValidationInfo):
-        return existing_file(v, info, "positions")
+    def _files(cls, v, info: ValidationInfo):
+        what = {"sofa_path": "SOFA", "positions_file": "positions"}[info.field_name]
+        return existing_file(v, info, what)
 
     @field_validator("layout")
     @classmethod
