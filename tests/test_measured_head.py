@@ -322,6 +322,9 @@ def test_scenario_positions_file_relative_to_the_scenario(tmp_path):
     ("ok", {"positions_file": "p.csv", "mic_directions_deg": [[90, 90]]},
      r"head\.mic_directions_deg: remove it"),
     ("ok", {"positions_file": "p.csv", "n_mics": 3}, r"head\.n_mics: is 3 but"),
+    ("ok", {"positions_file": "p.csv", "layout": "nao_like"}, r"head\.layout: remove it"),
+    (None, {"layout": "nao_like", "mic_directions_deg": [[90, 90]]},
+     r"head\.mic_directions_deg: remove it"),
     ("ok", {"positions_file": "p.csv", "placement": "snap"}, r"head\.placement"),
 ])
 def test_scenario_head_errors_are_one_line(tmp_path, setup, head, match):

@@ -21,7 +21,7 @@ look straight ahead, the FIR grid of L = 1024 at 16 kHz restricted to 300..5000 
 
 from __future__ import annotations
 
-import argparse
+import sys
 import time
 
 import numpy as np
@@ -30,11 +30,13 @@ from beamforming.fir import fir_freqs
 from beamforming.measures import directivity_index
 from beamforming.registry import design_weights
 from sim.blas import blas_threads
+from sim.cli import Parser, run_cli
 from sim.geometry import FRONT, Directions, sphere_grid
 from sim.head import RigidSphereHead, SofaHead
 from sim.head.factory import EARS_POSITIONS, SHARED_DATA_DIR, layout_head
 from sim.head.measured import fit_sphere, fit_sphere_algebraic, read_positions
 
+PARTS = ("fit", "placement", "di", "radii", "cues")
 BAND = (300.0, 5000.0)
 DI_TARGET_DB = 11.0
 KEMAR = SHARED_DATA_DIR / "hrtf" / "mit_kemar_normal_pinna.sofa"
@@ -180,20 +182,26 @@ def part_cues():
               f"{np.sqrt(np.mean(e ** 2)):.1f} dB, max |.| {np.abs(e).max():.1f} dB")
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", default="fit,placement,di,radii,cues")
-    parts = ap.parse_args().part.split(",")
+def _main(argv=None) -> int:
+    ap = Parser(prog="python tools/ears_gap.py", description=__doc__.splitlines()[0])
+    ap.add_argument("--part", default=",".join(PARTS),
+                    help=f"comma-separated parts ({', '.join(PARTS)}; default all)")
+    parts = ap.parse_args(argv).part.split(",")
+    bad = [p for p in parts if p not in PARTS]
+    if bad:
+        ap.error(f"--part: unknown {', '.join(bad)} (known: {', '.join(PARTS)})")
     freqs, grid = band_freqs(), sphere_grid(5.0)
+    run = {"fit": part_fit, "placement": lambda: part_placement(freqs, grid),
+           "di": lambda: part_di(freqs, grid), "radii": lambda: part_radii(freqs, grid),
+           "cues": part_cues}
     with blas_threads(1):
         for name in parts:
             print(f"== {name}")
             t0 = time.perf_counter()
-            {"fit": part_fit, "placement": lambda: part_placement(freqs, grid),
-             "di": lambda: part_di(freqs, grid), "radii": lambda: part_radii(freqs, grid),
-             "cues": part_cues}[name]()
+            run[name]()
             print(f"   ({time.perf_counter() - t0:.1f} s)")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_cli(_main, prog="tools/ears_gap.py"))

@@ -25,7 +25,7 @@ from sim.head.sphere import (
     DEFAULT_RADIUS,
     DEFAULT_SOURCE_DISTANCE,
     RigidSphereHead,
-    default_mic_directions,
+    nao_like_head,
 )
 
 __all__ = ["HEAD_LAYOUTS", "SHARED_DATA_DIR", "EARS_POSITIONS", "MODELS", "layout_head",
@@ -38,7 +38,7 @@ EARS_POSITIONS = SHARED_DATA_DIR / "arrays" / "locata_benchmark2.csv"
 #: Named layouts -> their positions file (None: built in).
 HEAD_LAYOUTS: dict[str, Path | None] = {"nao_like": None, "ears": EARS_POSITIONS}
 #: Head models of :func:`make_head`.
-MODELS = ("sphere", "freefield", "sofa")
+MODELS = ("sphere", "sofa", "freefield")
 
 
 def layout_head(name: str, *, placement: str = "project", radius_m: float | None = None,
@@ -52,8 +52,8 @@ def layout_head(name: str, *, placement: str = "project", radius_m: float | None
         raise ValueError(f"unknown head layout {name!r} (known: {', '.join(HEAD_LAYOUTS)})")
     path = HEAD_LAYOUTS[name]
     if path is None:
-        return RigidSphereHead(DEFAULT_RADIUS if radius_m is None else radius_m,
-                               default_mic_directions(), source_distance, layout=name)
+        return nao_like_head(DEFAULT_RADIUS if radius_m is None else radius_m,
+                             source_distance)
     return measured_head(path, placement=placement, radius_m=radius_m,
                          source_distance=source_distance, name=name)
 

@@ -542,9 +542,8 @@ class RigidSphereHead:
             M directions of arrival (from the head towards the source).
         distance : float or array_like of shape (M,), optional
             Source distance(s) from the centre in metres, each > :attr:`outer_radius`;
-            ``np.inf``
-            (also per entry) means a plane wave. ``None``: ``self.source_distance``
-            (``None`` there means plane waves).
+            ``np.inf`` (also per entry) means a plane wave. ``None``:
+            ``self.source_distance`` (``None`` there means plane waves).
 
         Returns
         -------
@@ -573,7 +572,8 @@ class RigidSphereHead:
         return _surface_response(x, mu, rho, ratio)
 
 
-def nao_like_head() -> RigidSphereHead:
+def nao_like_head(radius: float = DEFAULT_RADIUS,
+                  source_distance: float | None = DEFAULT_SOURCE_DISTANCE) -> RigidSphereHead:
     """The invented 12-microphone head (layout ``nao_like``), point source at 1.1 m.
 
     Radius 0.0875 m; the study measured its robot head at 1.1 m, hence
@@ -600,7 +600,7 @@ def nao_like_head() -> RigidSphereHead:
 
     Seven microphones have x < 0 (left), three x > 0 (right), two lie near x = 0.
     """
-    return RigidSphereHead(DEFAULT_RADIUS, default_mic_directions(), DEFAULT_SOURCE_DISTANCE,
+    return RigidSphereHead(radius, default_mic_directions(), source_distance,
                            layout="nao_like")
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from sim.geometry import Directions, rotation_matrix
-from sim.head.factory import HEAD_LAYOUTS, make_head
+from sim.head.factory import HEAD_LAYOUTS, MODELS, make_head
 from sim.head.measured import PLACEMENTS
 from sim.limits import MAX_LEVEL_DB, MIN_ABSORPTION
 from sim.radiation.measured import INTERPOLATIONS
@@ -167,7 +167,7 @@ class HeadConfig(Section):
     fitted sphere, :mod:`sim.head.measured`), ``mic_directions_deg`` on ``radius_m``, or
     by default the invented ``nao_like`` layout on ``radius_m``."""
 
-    model: Literal["sphere", "sofa", "freefield"] = "sphere"
+    model: Literal[MODELS] = "sphere"
     layout: str | None = None
     positions_file: str | None = None
     placement: Literal[PLACEMENTS] = "project"
@@ -253,6 +253,9 @@ class HeadConfig(Section):
             if self.sofa_path is not None:
                 problems.append((("sofa_path",), f"only used with model 'sofa' (model is "
                                  f"{self.model!r})"))
+            if self.layout is not None and self.mic_directions_deg is not None:
+                problems.append((("mic_directions_deg",), f"remove it: the microphones "
+                                 f"come from layout {self.layout!r}"))
             if (self.design_distance_m is not None
                     and self.design_distance_m <= self.radius_m):
                 problems.append((("design_distance_m",), f"must exceed radius_m = "
