@@ -357,3 +357,18 @@ def test_the_default_switch_is_one_constant(monkeypatch):
     head = default_head()
     np.testing.assert_array_equal(head.mic_positions_m, layout_head("ears").mic_positions_m)
     assert frontmost_mic(head) == 1 and head.source_distance == 1.1
+
+
+def test_scenario_dump_and_reload_builds_the_same_head(tmp_path):
+    """The batch dumps a scenario and parses it again: the fitted radius survives."""
+    from sim.scenario import parse_scenario
+
+    (tmp_path / "sc").mkdir()
+    p = _write_csv(tmp_path / "sc" / "p.csv", _synthetic(n=7, noise=1e-3))
+    for placement in ("project", "exact"):
+        sc = load_scenario(_scenario(tmp_path, positions_file=str(p), placement=placement))
+        head = build_head(sc)
+        assert sc.head.radius_m == head.radius != 0.0875
+        again = build_head(parse_scenario(sc.model_dump(mode="json")))
+        assert again.radius == head.radius
+        np.testing.assert_array_equal(again.mic_positions_m, head.mic_positions_m)

@@ -280,7 +280,12 @@ class HeadConfig(Section):
         return None
 
     def _measured_problems(self) -> list:
-        """Conflicting keys, and the head built once (file read, sphere fitted)."""
+        """Conflicting keys, and the head built once (file read, sphere fitted).
+
+        Without ``radius_m`` the field is set to the fitted sphere's radius: the
+        position checks then use the head's real size, and a dumped and re-read scenario
+        (the batch's draws) names the same radius explicitly, so it builds the same head.
+        """
         problems = []
         for key in ("sofa_path", "mic_directions_deg", "layout"):
             if key != self.measured_layout and getattr(self, key) is not None:
@@ -289,12 +294,14 @@ class HeadConfig(Section):
         if problems:
             return problems
         try:
-            head = make_head(**self.head_options())
+            head = make_head(**dict(self.head_options(), model="sphere"))  # its radius
         except ValueError as exc:
             return [((self.measured_layout,), str(exc).splitlines()[0])]
         if self.n_mics is not None and self.n_mics != head.n_mics:
             problems.append((("n_mics",), f"is {self.n_mics} but {self.measured_layout} has "
                              f"{head.n_mics} microphones"))
+        if "radius_m" not in self.model_fields_set:
+            object.__setattr__(self, "radius_m", head.radius)   # frozen: set once, here
         return problems
 
     def head_options(self) -> dict:
