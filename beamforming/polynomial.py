@@ -11,8 +11,7 @@ look azimuth and polar angle over the steering range. 1-D: ``q_k = 0``, ``p_k = 
 ``p <= P`` with every ``q <= Q``. Tensor rather than total degree because the two
 directions need very different degrees: the weights vary with the look azimuth over a
 wide range (half the ring by default) but with the polar angle only over +-20 deg, so
-``P`` must be high while ``Q = 2`` suffices (measured, :mod:`beamforming.polynomial_methods`:
-``Q = 4`` is no better on rings every 10 deg, 1.69 against 1.58 dB worst distortion);
+``P`` must be high while a low ``Q`` suffices (:mod:`beamforming.polynomial_methods`);
 a total degree ``p + q <= P`` would spend ``P (P+1) / 2`` extra
 terms on mixed high powers of ``D_el`` that the narrow elevation range does not
 need, and the tensor grid of prototypes is exactly unisolvent for the tensor space.
@@ -20,7 +19,9 @@ need, and the tensor grid of prototypes is exactly unisolvent for the tensor spa
 The design is one convex problem per frequency over all prototype looks ``D_i``
 (:func:`beamforming.polynomial_solver.solve_rlsfip`): the least-squares fit of each
 prototype's beampattern to its desired response, distortionless and WNG >= gamma at
-every prototype. Internally the polynomial is expanded in Chebyshev polynomials
+every prototype (``solver="fast"``: exact; ``"direct"``: exact where no WNG bound is
+active, one uniform loading where one is, :mod:`beamforming.polynomial_direct`;
+``"cvxpy"``: the Clarabel reference). Internally the polynomial is expanded in Chebyshev polynomials
 ``T_p(D_az) T_q(D_el)`` (well conditioned for high P); :attr:`PolynomialDesign.coefficients`
 gives the same polynomial in the monomials of the structure above, which the FIR
 branches (Farrow structure) use: ``y(t) = sum_k D_az(t)^{p_k} D_el(t)^{q_k} y_k(t)``.
@@ -33,11 +34,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.polynomial import chebyshev
 
-from beamforming.desired import desired_response
+from beamforming.desired import gaussian_lobe
 from beamforming.fir import fir_filters, fir_freqs
 from beamforming.polynomial_solver import SOLVERS, solve_rlsfip
 from sim.checks import check_freqs
-from sim.geometry import Directions
+from sim.geometry import Directions, great_circle_angle
 
 __all__ = ["PolynomialDesign", "SteeringRange", "design_rlsfip", "branch_outputs",
            "steer_output"]
@@ -288,7 +289,8 @@ def design_rlsfip(head, freqs_hz, directions: Directions, looks: Directions, ord
         and polar angle).
     wng_db, beamwidth_deg : float
         WNG bound at every prototype (dB) and the desired response's -3 dB width (deg).
-    solver : {"fast", "cvxpy"}
+    solver : {"fast", "direct", "cvxpy"}
+        See :mod:`beamforming.polynomial_solver`.
     G : ndarray, shape (F, M, N), optional
         Precomputed transfers of ``directions``.
     transfer : callable, optional
@@ -323,8 +325,8 @@ def design_rlsfip(head, freqs_hz, directions: Directions, looks: Directions, ord
         raise ValueError(f"G must have shape (F, M, N) = ({freqs.size}, {directions.n}, N), "
                          f"got {G.shape}")
     D = np.asarray(tf(freqs, looks))
-    B = np.stack([desired_response(directions, looks[i], beamwidth_deg)
-                  for i in range(looks.n)], axis=1)
+    # every prototype's desired response (beamforming.desired) in one pass: (M, I)
+    B = gaussian_lobe(great_circle_angle(directions, looks), beamwidth_deg)
     X, info = solve_rlsfip(G, B, D, V, wng_db, solver, tol=tol)
     if not info["feasible"].all() and infeasible == "error":
         i = int(np.flatnonzero(~info["feasible"])[0])

@@ -5,7 +5,9 @@ polynomial's weights are evaluated against the head's own transfer functions:
 
 * distortionless error ``|B(look)|`` in dB, ``B = d^T w`` (0 dB at the prototypes);
 * WNG (the bound holds only at the prototypes: how far it drops between them);
-* DI against a spherically isotropic field (:func:`beamforming.measures.directivity_index`);
+* DI against a spherically isotropic field (:func:`beamforming.measures.directivity_index`),
+  or, with ``plane=True`` (the 1-D designs), the in-plane DI against a cylindrically
+  isotropic field on the design ring, ``|B(look)|^2 / mean_m |B_m|^2`` over the ring;
 * beampattern error against the fixed RLSFI design for that look,
   ``10 log10(sum_m |B_poly - B_fixed|^2 / sum_m |B_fixed|^2)`` over the design grid.
 
@@ -22,7 +24,12 @@ from beamforming.measures import diffuse_matrix
 from beamforming.rlsfi_fast import gram, solve_rlsfi_fast
 from sim.geometry import Directions, sphere_grid
 
-__all__ = ["steering_measures", "ring_looks", "grid_looks", "summarise", "fixed_weights"]
+__all__ = ["steering_measures", "ring_looks", "grid_looks", "summarise", "fixed_weights",
+           "fixed_di", "target_summary", "DISTORTION_BAND_HZ", "DI_BAND_HZ"]
+
+#: Bands of the design targets: distortionless error and WNG, and the mean DI.
+DISTORTION_BAND_HZ = (300.0, 7500.0)
+DI_BAND_HZ = (300.0, 5000.0)
 
 
 def ring_looks(design, step_deg: float = 1.0) -> Directions:
@@ -46,7 +53,7 @@ def grid_looks(design, az_step_deg: float = 5.0, theta_step_deg: float = 5.0) ->
 def steering_measures(design, head, looks: Directions, grid: Directions, *,
                       transfer=None, G=None, beamwidth_deg: float = 20.0,
                       fixed_every: int = 5, di_grid: Directions | None = None,
-                      G_di=None) -> dict:
+                      G_di=None, plane: bool = False) -> dict:
     """Measures of ``design`` steered to each of ``looks``.
 
     Parameters
@@ -67,7 +74,9 @@ def steering_measures(design, head, looks: Directions, grid: Directions, *,
         Beampattern error for every this-many-th look (NaN elsewhere).
     di_grid, G_di : optional
         Full-sphere quadrature grid for the DI (default ``sphere_grid(5)``) and its
-        transfers.
+        transfers (not used with ``plane``).
+    plane : bool
+        DI in the plane of ``grid`` (a ring of equal weights) instead of the sphere.
 
     Returns
     -------
@@ -82,16 +91,15 @@ def steering_measures(design, head, looks: Directions, grid: Directions, *,
     W = design.weights_at(looks)                                         # (F, n, N)
     resp = np.sum(d * W, axis=2)
     ww = np.sum(np.abs(W) ** 2, axis=2)
-    di_grid = sphere_grid(5.0) if di_grid is None else di_grid
-    Cd = diffuse_matrix(tf(f, di_grid) if G_di is None else G_di, di_grid)
-    den = np.einsum("fin,fnk,fik->fi", W.conj(), Cd, W).real
     G = tf(f, grid) if G is None else G
+    A = gram(G)
+    Cd = _noise_field(A, grid, plane, lambda g: tf(f, g), di_grid, G_di)
+    den = np.einsum("fin,fnk,fik->fi", W.conj(), Cd, W).real
     n = looks.n
     perr = np.full((f.size, n), np.nan)
     fwng = np.full((f.size, n), np.nan)
     fdi = np.full((f.size, n), np.nan)
     gamma = 10 ** (design.wng_bound_db / 10)
-    A = gram(G)
     for i in range(0, n, max(int(fixed_every), 1)):
         b = desired_response(grid, looks[i], beamwidth_deg)
         wf = fixed_weights(G, A, b, d[:, i], gamma)
@@ -108,6 +116,60 @@ def steering_measures(design, head, looks: Directions, grid: Directions, *,
                     wng_db=10 * np.log10(np.abs(resp) ** 2 / ww),
                     di_db=10 * np.log10(np.abs(resp) ** 2 / den),
                     pattern_error_db=perr, fixed_wng_db=fwng, fixed_di_db=fdi)
+
+
+def _noise_field(A, grid, plane, transfer_of, di_grid, G_di):
+    """The DI's noise matrix (F, N, N): the design ring's mean ``A / M`` (``plane``)
+    or the spherically isotropic :func:`beamforming.measures.diffuse_matrix`."""
+    if plane:
+        return A / grid.n
+    di_grid = sphere_grid(5.0) if di_grid is None else di_grid
+    return diffuse_matrix(transfer_of(di_grid) if G_di is None else G_di, di_grid)
+
+
+def fixed_di(head, freqs_hz, grid, G, looks: Directions, every: int, wng_db: float,
+             beamwidth_deg: float, *, plane: bool, transfer=None, di_grid=None,
+             G_di=None) -> np.ndarray:
+    """DI (dB, shape (F, n)) of the fixed RLSFI design of every ``every``-th look (NaN
+    at the others), with the noise field of :func:`steering_measures`."""
+    f = np.asarray(freqs_hz, float)
+    tf = (lambda fr, d: np.asarray(head.transfer(fr, d))) if transfer is None else transfer
+    A = gram(G)
+    Cd = _noise_field(A, grid, plane, lambda g: tf(f, g), di_grid, G_di)
+    d = tf(f, looks)
+    gamma = 10 ** (wng_db / 10)
+    out = np.full((f.size, looks.n), np.nan)
+    for i in range(0, looks.n, max(int(every), 1)):
+        wf = fixed_weights(G, A, desired_response(grid, looks[i], beamwidth_deg), d[:, i],
+                           gamma)
+        num = np.abs(np.sum(d[:, i] * wf, axis=1)) ** 2
+        out[:, i] = 10 * np.log10(num / np.einsum("fn,fnk,fk->f", wf.conj(), Cd, wf).real)
+    return out
+
+
+def target_summary(m: dict, freqs_hz, wng_bound_db: float, fixed_di_db=None,
+                   distortion_band_hz=DISTORTION_BAND_HZ, di_band_hz=DI_BAND_HZ) -> dict:
+    """The design targets over the looks of ``m`` (:func:`steering_measures`).
+
+    Returns ``max_distortion_db`` (largest ``|20 log10 |d^T w||`` over the looks and
+    ``distortion_band_hz``), ``min_wng_db`` (lowest WNG there), ``mean_di_loss_db``
+    (n,) (per look, the mean over ``di_band_hz`` of the fixed design's DI minus the
+    polynomial's, in dB; NaN where no fixed design was computed),
+    ``max_mean_di_loss_db`` and ``worst_di_look_deg`` (its look's azimuth, polar
+    angle). ``fixed_di_db`` (F, n) replaces ``m["fixed_di_db"]``.
+    """
+    f = np.asarray(freqs_hz)
+    kd = (f >= distortion_band_hz[0]) & (f <= distortion_band_hz[1])
+    ki = (f >= di_band_hz[0]) & (f <= di_band_hz[1])
+    ref = m["fixed_di_db"] if fixed_di_db is None else fixed_di_db
+    loss = np.mean(ref[ki] - m["di_db"][ki], axis=0)
+    j = int(np.nanargmax(loss))
+    looks = m["looks"]
+    return dict(max_distortion_db=float(np.max(np.abs(m["distortion_db"][kd]))),
+                min_wng_db=float(np.min(m["wng_db"][kd])),
+                max_wng_drop_db=float(wng_bound_db - np.min(m["wng_db"][kd])),
+                mean_di_loss_db=loss, max_mean_di_loss_db=float(loss[j]),
+                worst_di_look_deg=(float(looks.azimuth_deg[j]), float(looks.theta_deg[j])))
 
 
 def fixed_weights(G, A, b, d, gamma):

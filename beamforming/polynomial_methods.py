@@ -6,38 +6,37 @@ polynomial beamformer is designed once for its whole steering range and then onl
 parameters, and every call evaluates ``w(D(look))``. A look outside the steering range
 is refused with the range in the message.
 
-Defaults, chosen from the measures between the prototypes
-(:mod:`beamforming.polynomial_measures`; default head, 1-D ring, -20 dB, looks every
-1 deg over 0..180 deg, worst case over 300..8000 Hz on 129 frequencies,
-a sweep of order and prototype spacing):
+Defaults, chosen from a measured sweep (``benchmarks/polynomial_sweep.py``; the
+numbers and commands are in docs/measurements.md): what limits a polynomial design is
+how fast the weights change with the look. The fixed RLSFI weights of a look are, at
+high frequencies, close to a steering vector, whose phase at microphone n changes with
+the look by about ``k a`` radians per radian (``k a = 8.0`` at 5 kHz, 12.8 at 8 kHz on
+the 8.75 cm head). Two things must follow that:
 
-=====================  =====  =====================  ==========  =====================
-prototype spacing       order  distortionless error   WNG drop    median pattern error
-=====================  =====  =====================  ==========  =====================
-15 deg (13)             6      3.28 dB                0.66 dB     -6.7 dB
-15 deg (13)             8      7.02 dB                4.87 dB     -12.4 dB
-10 deg (19)             6      1.50 dB                0.95 dB     -6.2 dB
-9 deg (21)              6      1.28 dB                0.77 dB     -5.8 dB
-7.5 deg (25)            6      0.19 dB                0.48 dB     -5.3 dB
-6 deg (31)              6      0.006 dB               0.25 dB     -5.0 dB
-=====================  =====  =====================  ==========  =====================
+* the *degree* (the weights themselves): a polynomial of degree P in the azimuth
+  coordinate follows a phase that turns by about ``k a pi`` over the 180-deg range
+  only if P is comparable to it; a least-squares fit of the fixed designs loses DI
+  at 5 kHz with degree 6 and none that matters from degree 12, so the azimuth order
+  is 12 (1-D and 2-D). The polar-angle range is 40 deg, a fifth of that: degree 3;
+* the *prototype spacing* (distortionlessness between them): the response
+  ``d(D)^T w(D)`` is only constrained at the prototypes, and a polynomial of higher
+  degree oscillates more between them, so the spacing must shrink as the degree
+  grows: degree 12 needs 5-deg spacing where degree 6 managed with 7.5 deg. In polar
+  angle, rings 10 deg apart are ``k a dtheta = 2.1`` rad of phase at 7.5 kHz, too far;
+  rings 8 deg apart (1.7 rad) are the widest spacing that meets the 0.5-dB goal with
+  margin; rings 5 deg apart do far better at 1.5 times the prototypes.
 
-(higher orders at 7.5 deg lost distortionlessness between the prototypes: 0.53 dB at
-order 8, 1.2 dB at order 10, while following the fixed patterns more closely, -8.7 and
--14.5 dB). Hence:
+Cost: the direct solver (:mod:`beamforming.polynomial_direct`) factors an I x I matrix
+per frequency (I prototypes), so its time grows with the cube of the prototype count;
+the exact interior point (``solver="fast"``) costs ``K N I^2`` per iteration and is
+too slow at these sizes. Hence:
 
 * steering range azimuth 0..180 deg, the front half of the ring where the study's
   targets are (0, 30, ..., 180 deg); 2-D: polar angle 70..110 deg (+-20 deg);
-* prototypes every 7.5 deg in azimuth (25), the widest spacing that keeps the
-  distortionless error below 0.5 dB and the WNG within 1 dB of the bound everywhere
-  (6 deg is better still but designs 20x slower: its 31 constraints are numerically
-  dependent at low frequencies, :mod:`beamforming.polynomial_solver`); 2-D: on rings
-  every 10 deg of polar angle, 70..110 deg (125 prototypes). Measured over a 5-deg
-  grid of looks in the 2-D range (33 frequencies, 300..8000 Hz): rings every 20 deg
-  leave up to 19.3 dB of distortion between them (at theta = 100 deg), every 10 deg
-  1.58 dB (tensor degree (6, 2)) or 1.69 dB ((6, 4)); on the theta = 90 deg ring, a
-  prototype ring, 0.13 dB;
-* order 6 in azimuth, 2-D tensor degree (6, 2).
+* prototypes every 5 deg in azimuth (37); 2-D: on rings every 8 deg of polar angle,
+  70..110 deg (6 rings, 222 prototypes), the wider of the two ring spacings that meet
+  0.5 dB;
+* order 12 in azimuth, 2-D tensor degree (12, 3); the direct solver.
 """
 
 from __future__ import annotations
@@ -53,7 +52,7 @@ from beamforming.registry import method_params, register
 from sim.blas import blas_threads
 from sim.geometry import Directions
 
-__all__ = ["prototype_looks", "steered_design", "design_of", "clear_memo", "POLYNOMIAL_METHODS"]
+__all__ = ["prototype_looks", "design_problem", "steered_design", "design_of", "clear_memo", "POLYNOMIAL_METHODS"]
 
 #: The registered polynomial methods and their dimension.
 POLYNOMIAL_METHODS = {"rlsfip_1d": "1d", "rlsfip_2d": "2d"}
@@ -84,6 +83,35 @@ def prototype_looks(azimuth_deg, azimuth_step_deg, theta_deg, theta_step_deg=Non
     return Directions.from_degrees(aa.ravel(), tt.ravel())
 
 
+def design_problem(dim: str, head, params: dict):
+    """Prototypes, order, design grid and steering range of a method's parameters.
+
+    Parameters
+    ----------
+    dim : {"1d", "2d"}
+    head : HeadModel
+    params : dict
+        The parameters of ``rlsfip_1d`` or ``rlsfip_2d`` (:func:`method_params`).
+
+    Returns
+    -------
+    (Directions, int or (int, int), Directions, SteeringRange)
+    """
+    p = params
+    az = (p["azimuth_min_deg"], p["azimuth_max_deg"])
+    if dim == "1d":
+        th = (p["plane_theta_deg"],) * 2
+        looks = prototype_looks(az, p["prototype_step_deg"], th)
+        order = int(p["order"])
+        grid = design_grid("1d", head, p["grid_step_deg"], p["plane_theta_deg"])
+    else:
+        th = (p["theta_min_deg"], p["theta_max_deg"])
+        looks = prototype_looks(az, p["prototype_step_deg"], th, p["prototype_theta_step_deg"])
+        order = (int(p["order"]), int(p["order_theta"]))
+        grid = design_grid("2d", head, p["grid_step_deg"])
+    return looks, order, grid, SteeringRange(az, th)
+
+
 def clear_memo():
     """Forget the memoised designs."""
     _MEMO.clear()
@@ -98,24 +126,14 @@ def steered_design(head, freqs_hz, transfer, dim: str, **params):
         _MEMO.move_to_end(key)
         return hit[1]
     p = dict(params)
-    az = (p.pop("azimuth_min_deg"), p.pop("azimuth_max_deg"))
-    if dim == "1d":
-        th = (p["plane_theta_deg"],) * 2
-        looks = prototype_looks(az, p["prototype_step_deg"], th)
-        order = int(p["order"])
-        grid = design_grid("1d", head, p["grid_step_deg"], p["plane_theta_deg"])
-    else:
-        th = (p.pop("theta_min_deg"), p.pop("theta_max_deg"))
-        looks = prototype_looks(az, p["prototype_step_deg"], th, p["prototype_theta_step_deg"])
-        order = (int(p["order"]), int(p["order_theta"]))
-        grid = design_grid("2d", head, p["grid_step_deg"])
+    looks, order, grid, steering = design_problem(dim, head, p)
     # one BLAS thread: the solver's batched small factorisations ran 20..180x slower
     # with OpenBLAS's default threads on the 2-core machine (README, polynomial beamformers)
     G = transfer(freqs, grid)
     with blas_threads(1):
         design = design_rlsfip(head, freqs, grid, looks, order, p["wng_db"],
-                               p["beamwidth_deg"], G=G, transfer=transfer,
-                               steering=SteeringRange(az, th), infeasible="max_wng")
+                               p["beamwidth_deg"], p.get("solver", "direct"), G=G,
+                               transfer=transfer, steering=steering, infeasible="max_wng")
     _MEMO[key] = (weakref.ref(head), design)
     while len(_MEMO) > _MEMO_SIZE:
         _MEMO.popitem(last=False)
@@ -127,9 +145,7 @@ def design_of(method: str, head, freqs_hz, transfer, **params):
     its design grid: ``(PolynomialDesign, Directions)``."""
     dim = POLYNOMIAL_METHODS[method]
     p = dict(method_params(method), **params)
-    grid = (design_grid("1d", head, p["grid_step_deg"], p["plane_theta_deg"]) if dim == "1d"
-            else design_grid("2d", head, p["grid_step_deg"]))
-    return steered_design(head, freqs_hz, transfer, dim, **p), grid
+    return steered_design(head, freqs_hz, transfer, dim, **p), design_problem(dim, head, p)[2]
 
 
 @register("rlsfip_1d", description="polynomial RLSFI on the horizontal ring, steered over "
@@ -137,9 +153,9 @@ def design_of(method: str, head, freqs_hz, transfer, **params):
 def _rlsfip_1d(head, freqs_hz, look, *, transfer, wng_db: float = _RLSFI_1D["wng_db"],
                beamwidth_deg: float = _RLSFI_1D["beamwidth_deg"],
                grid_step_deg: float = _RLSFI_1D["grid_step_deg"],
-               plane_theta_deg: float = _RLSFI_1D["plane_theta_deg"], order: int = 6,
-               prototype_step_deg: float = 7.5, azimuth_min_deg: float = 0.0,
-               azimuth_max_deg: float = 180.0):
+               plane_theta_deg: float = _RLSFI_1D["plane_theta_deg"], order: int = 12,
+               prototype_step_deg: float = 5.0, azimuth_min_deg: float = 0.0,
+               azimuth_max_deg: float = 180.0, solver: str = "direct"):
     return steered_design(head, freqs_hz, transfer, "1d", **{
         k: v for k, v in locals().items() if k not in ("head", "freqs_hz", "look",
                                                        "transfer")}).weights(look)
@@ -149,11 +165,11 @@ def _rlsfip_1d(head, freqs_hz, look, *, transfer, wng_db: float = _RLSFI_1D["wng
           "0..180 deg and polar angle 70..110 deg from one design (WASPAA 2017)")
 def _rlsfip_2d(head, freqs_hz, look, *, transfer, wng_db: float = _RLSFI_2D["wng_db"],
                beamwidth_deg: float = _RLSFI_2D["beamwidth_deg"],
-               grid_step_deg: float = _RLSFI_2D["grid_step_deg"], order: int = 6,
-               order_theta: int = 2, prototype_step_deg: float = 7.5,
-               prototype_theta_step_deg: float = 10.0, azimuth_min_deg: float = 0.0,
+               grid_step_deg: float = _RLSFI_2D["grid_step_deg"], order: int = 12,
+               order_theta: int = 3, prototype_step_deg: float = 5.0,
+               prototype_theta_step_deg: float = 8.0, azimuth_min_deg: float = 0.0,
                azimuth_max_deg: float = 180.0, theta_min_deg: float = 70.0,
-               theta_max_deg: float = 110.0):
+               theta_max_deg: float = 110.0, solver: str = "direct"):
     return steered_design(head, freqs_hz, transfer, "2d", **{
         k: v for k, v in locals().items() if k not in ("head", "freqs_hz", "look",
                                                        "transfer")}).weights(look)

@@ -49,6 +49,12 @@ Conditioning of the distortionless constraints
     spread prototypes (13 for order 6, 19 for order 10, 0 dB .. -20 dB) the fast
     solver and cvxpy agree to 1e-10 relative above 250 Hz and to 3e-6 below.
 
+``solver="direct"``: the closed form where no WNG bound is active
+    (:mod:`beamforming.polynomial_direct`): the equality-constrained least squares
+    through the Kronecker structure of the Hessian, one I x I factorisation per
+    frequency; where a bound is active, one uniform loading for all prototypes (a
+    feasible point, not the optimum with a multiplier per prototype).
+
 ``solver="cvxpy"``: the reference
     One Clarabel problem per frequency on real-stacked variables (as in
     :mod:`beamforming.rlsfi_cvxpy`); the residual ``G w_i - b_i`` is replaced by the
@@ -64,11 +70,12 @@ import warnings
 
 import numpy as np
 
+from beamforming.polynomial_direct import solve_direct
 from beamforming.rlsfi import gram
 
 __all__ = ["solve_rlsfip", "prototype_rhs", "quad_objective", "SOLVERS"]
 
-SOLVERS = ("fast", "cvxpy")
+SOLVERS = ("fast", "direct", "cvxpy")
 _EPS = np.finfo(float).eps
 
 
@@ -433,7 +440,7 @@ def solve_rlsfip(G, B, D, V, wng_db=-20.0, solver="fast", tol=1e-11, max_iter=80
         definite (at least K prototypes in general position).
     wng_db : float
         WNG lower bound in dB, imposed at every prototype.
-    solver : {"fast", "cvxpy"}
+    solver : {"fast", "direct", "cvxpy"}
     tol : float
         Fast solver: relative duality gap at which it stops (the objective is then
         within ``tol`` relative of the optimum); cvxpy: Clarabel's tolerances.
@@ -453,7 +460,8 @@ def solve_rlsfip(G, B, D, V, wng_db=-20.0, solver="fast", tol=1e-11, max_iter=80
         ``v`` are ``X^T v``.
     info : dict
         ``W`` (F, I, N) prototype weights, ``mu`` (F, I) WNG multipliers (inf where
-        infeasible, NaN for cvxpy), ``objective`` (F,), ``feasible`` (F,) bool (False
+        infeasible, NaN for cvxpy; for ``direct`` the uniform loading, equal for all
+        prototypes), ``objective`` (F,), ``feasible`` (F,) bool (False
         where no polynomial met every bound and the minimum-norm distortionless
         polynomial was used), ``iterations`` (F,), ``status`` (cvxpy) and ``time_s``.
     """
@@ -473,6 +481,10 @@ def solve_rlsfip(G, B, D, V, wng_db=-20.0, solver="fast", tol=1e-11, max_iter=80
     if np.linalg.matrix_rank(V) < K:
         raise ValueError(f"the {I} prototypes do not determine a polynomial with {K} "
                          f"terms (V^T V is singular): pass more or better spread prototypes")
+    if I > K * N:
+        raise ValueError(f"{I} prototypes give more distortionless constraints than the "
+                         f"{K * N} unknowns of a polynomial with {K} terms on {N} "
+                         f"microphones: pass fewer prototypes or a higher order")
     gamma = 10.0 ** (float(wng_db) / 10.0)
     t0 = time.perf_counter()
     A = gram(G) if A is None else A
@@ -482,6 +494,11 @@ def solve_rlsfip(G, B, D, V, wng_db=-20.0, solver="fast", tol=1e-11, max_iter=80
     if solver == "fast":
         X, W, mu, feas, iters = _solve_fast(A, C, D, V, gamma, bb, tol, max_iter, block, rcond)
         obj = quad_objective(A, C, bb, W)
+    elif solver == "direct":
+        X, W, mu_u, feas = solve_direct(A, C, D, V, gamma)
+        mu = np.repeat(mu_u[:, None], I, axis=1)
+        obj = quad_objective(A, C, bb, W)
+        iters = np.zeros(F, int)
     else:
         X = np.empty((F, K, N), complex)
         obj = np.empty(F)

@@ -1,17 +1,26 @@
-"""Design time of the polynomial RLSFI (RLSFIP): cvxpy reference vs the fast solver.
+"""Design time of the polynomial RLSFI (RLSFIP) against the fixed design and other solvers.
 
 Usage::
 
-    python benchmarks/polynomial_speed.py                 # 1-D and 2-D, 16 frequencies
-    python benchmarks/polynomial_speed.py --freqs 32 --dim 1d
+    python benchmarks/polynomial_speed.py                       # 1-D and 2-D, 513 frequencies
+    python benchmarks/polynomial_speed.py --dim 2d --ref-freqs 8 --cvxpy-freqs 2
 
 Default head, -20 dB, the registered default prototypes and orders
 (:mod:`beamforming.polynomial_methods`): 1-D ring (72 directions), 2-D sphere_grid(5)
-(2522 directions). Both solvers get the same precomputed ``G``, desired responses and
-prototype transfers, on ``--freqs`` frequencies spread evenly over 0..8 kHz (cvxpy builds
-one problem per frequency, so its time is linear in their number), in one process each
-side. Printed: both times, their ratio, and the largest relative objective difference
-``(fast - cvxpy) / cvxpy`` over the frequencies.
+(2522 directions), at the study's 513 FIR frequencies (``--freqs`` evenly spread over
+0..8 kHz instead). One process, one BLAS thread for every side (as the registered
+designs run), each side given the same precomputed ``G``. Printed, wall and CPU seconds:
+
+* the transfer functions ``G`` of the design grid (shared by all sides);
+* the polynomial design with the default (``direct``) solver, everything after ``G``
+  (:func:`beamforming.polynomial.design_rlsfip` as the registered method calls it);
+* the fixed RLSFI design of the same grid for one look (90, 90 deg) and for the
+  study's 7 target looks (0..180 deg in 30-deg steps, theta 90 deg), and the ratios:
+  the polynomial covers the whole steering range;
+* on ``--ref-freqs`` of the frequencies (evenly picked), the direct solver against the
+  exact interior point (``fast``, the previous default solver) on the same problem:
+  the time ratio and the objectives ``(direct - fast) / fast`` where no WNG bound binds
+  and where one does; ``--cvxpy-freqs``: the same against cvxpy/Clarabel.
 """
 
 from __future__ import annotations
@@ -21,71 +30,96 @@ import time
 
 import numpy as np
 
-from beamforming.beamformer import design_grid
 from beamforming.desired import desired_response
-from beamforming.polynomial import SteeringRange, _cheb_basis, _exponents
-from beamforming.polynomial_methods import prototype_looks
-from beamforming.polynomial_solver import solve_rlsfip
+from beamforming.fir import fir_freqs
+from beamforming.polynomial import design_rlsfip
+from beamforming.polynomial_methods import design_problem
 from beamforming.registry import method_params
 from beamforming.rlsfi import gram
+from beamforming.rlsfi_fast import solve_rlsfi_fast
 from sim.blas import blas_threads
+from sim.geometry import Directions
 from sim.head.sphere import default_head
 
 
-def problem(dim, head, freqs):
+def design(dim, head, freqs, G, solver):
+    """The registered default design of ``dim`` on ``freqs`` from the given ``G``."""
     p = method_params(f"rlsfip_{dim}")
-    az = (p["azimuth_min_deg"], p["azimuth_max_deg"])
-    if dim == "1d":
-        th = (p["plane_theta_deg"],) * 2
-        looks = prototype_looks(az, p["prototype_step_deg"], th)
-        order = p["order"]
-    else:
-        th = (p["theta_min_deg"], p["theta_max_deg"])
-        looks = prototype_looks(az, p["prototype_step_deg"], th, p["prototype_theta_step_deg"])
-        order = (p["order"], p["order_theta"])
-    grid = design_grid(dim, head, p["grid_step_deg"])
-    V = _cheb_basis(SteeringRange(az, th).coords(looks), _exponents(order))
-    G = head.transfer(freqs, grid)
-    D = head.transfer(freqs, looks)
-    B = np.stack([desired_response(grid, looks[i], p["beamwidth_deg"])
-                  for i in range(looks.n)], axis=1)
-    return G, B, D, V, p["wng_db"], order, looks.n
+    looks, order, grid, steering = design_problem(dim, head, p)
+    return design_rlsfip(head, freqs, grid, looks, order, p["wng_db"], p["beamwidth_deg"],
+                         solver, G=G, steering=steering, infeasible="max_wng")
+
+
+def _timed(fn):
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - w, time.process_time() - c, out
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python benchmarks/polynomial_speed.py")
-    ap.add_argument("--freqs", type=int, default=16, help="number of frequencies")
-    ap.add_argument("--dim", choices=["1d", "2d", "both"], default="both")
+    ap.add_argument("--freqs", type=int, default=0,
+                    help="frequencies over 0..8 kHz (default 0: the 513 FIR frequencies)")
+    ap.add_argument("--ref-freqs", type=int, default=8,
+                    help="frequencies for the direct-vs-fast comparison (default 8)")
+    ap.add_argument("--cvxpy-freqs", type=int, default=0,
+                    help="frequencies for the direct-vs-cvxpy comparison (default 0: none)")
+    ap.add_argument("--dim", choices=["1d", "2d", "both"], default="both",
+                    help="default: both")
     args = ap.parse_args(argv)
-    if args.freqs < 1 or args.freqs > 513:
-        raise SystemExit("--freqs must lie in 1..513")
+    if not 0 <= args.freqs <= 513 or args.ref_freqs < 0 or args.cvxpy_freqs < 0:
+        ap.error("--freqs must lie in 0..513, --ref-freqs and --cvxpy-freqs >= 0")
     head = default_head()
-    freqs = np.linspace(0.0, 8000.0, args.freqs)
-    # one BLAS thread for both sides: the batched small factorisations of the fast solver
-    # run 20-180x slower with OpenBLAS's default threads on the 2-core machine
+    freqs = fir_freqs(1024, 16000.0) if args.freqs == 0 else np.linspace(0, 8000, args.freqs)
     with blas_threads(1):
-        run(args.dim, head, freqs)
+        for dim in (["1d", "2d"] if args.dim == "both" else [args.dim]):
+            run(dim, head, freqs, args.ref_freqs, args.cvxpy_freqs)
 
 
-def run(dims, head, freqs):
-    for dim in (["1d", "2d"] if dims == "both" else [dims]):
-        G, B, D, V, wng_db, order, n_proto = problem(dim, head, freqs)
+def run(dim, head, freqs, n_ref, n_cvx):
+    p = method_params(f"rlsfip_{dim}")
+    grid = design_problem(dim, head, p)[2]
+    tg, cg, G = _timed(lambda: head.transfer(freqs, grid))
+
+    tp, cp, des = _timed(lambda: design(dim, head, freqs, G, "direct"))
+    gamma = 10 ** (p["wng_db"] / 10)
+
+    def fixed(az_list):
         A = gram(G)
-        t0 = time.perf_counter()
-        _, fast = solve_rlsfip(G, B, D, V, wng_db, "fast", A=A)
-        t_fast = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        _, ref = solve_rlsfip(G, B, D, V, wng_db, "cvxpy", A=A)
-        t_cvx = time.perf_counter() - t0
-        rel = (fast["objective"] - ref["objective"]) / ref["objective"]
-        k = np.argmax(np.abs(rel))
-        print(f"[{dim}] order {order}, {n_proto} prototypes, {V.shape[1] * G.shape[2]} "
-              f"unknowns per frequency, {freqs.size} frequencies, {G.shape[1]} directions")
-        print(f"   cvxpy (Clarabel) {t_cvx:8.3f} s   fast {t_fast:8.3f} s   ratio "
-              f"{t_cvx / t_fast:7.1f}x")
-        print(f"   max |objective difference| {abs(rel[k]):.2e} relative (at {freqs[k]:.0f} Hz; "
-              f"fast lower by up to {max(-rel.min(), 0):.2e}); fast solver iterations "
-              f"{fast['iterations'].min()}..{fast['iterations'].max()}")
+        for az in az_list:
+            look = Directions.from_degrees(az, 90.0)
+            solve_rlsfi_fast(G, desired_response(grid, look, p["beamwidth_deg"]),
+                             head.transfer(freqs, look)[:, 0], gamma, A=A)
+
+    t1, c1, _ = _timed(lambda: fixed([90.0]))
+    t7, c7, _ = _timed(lambda: fixed(np.arange(0.0, 181.0, 30.0)))
+    print(f"[{dim}] order {des.order}, {des.prototypes.n} prototypes, {freqs.size} frequencies, "
+          f"{grid.n} design directions, one BLAS thread")
+    print(f"   G of the design grid          wall {tg:7.2f} s  cpu {cg:7.2f} s")
+    print(f"   polynomial (direct)           wall {tp:7.2f} s  cpu {cp:7.2f} s  "
+          f"(WNG bound binding at {np.sum(des.mu[:, 0] > 0)} frequencies)")
+    print(f"   fixed RLSFI, 1 look           wall {t1:7.2f} s  cpu {c1:7.2f} s  "
+          f"polynomial / fixed {cp / c1:5.1f}x (cpu)")
+    print(f"   fixed RLSFI, 7 study looks    wall {t7:7.2f} s  cpu {c7:7.2f} s  "
+          f"polynomial / fixed {cp / c7:5.1f}x (cpu)")
+    for other, n in (("fast", n_ref), ("cvxpy", n_cvx)):
+        if n:
+            compare(dim, head, freqs, G, other, n)
+
+
+def compare(dim, head, freqs, G, other, n):
+    """The direct solver against ``other`` on n of the frequencies, same problem."""
+    k = np.unique(np.round(np.linspace(0, freqs.size - 1, n)).astype(int))
+    td, cd, d = _timed(lambda: design(dim, head, freqs[k], G[k], "direct"))
+    to, co, o = _timed(lambda: design(dim, head, freqs[k], G[k], other))
+    rel = (d.objective - o.objective) / o.objective
+    free = d.mu[:, 0] == 0
+    print(f"   on {k.size} frequencies: {other:5s} wall {to:7.2f} s cpu {co:7.2f} s, direct "
+          f"wall {td:6.2f} s cpu {cd:6.2f} s: {other} / direct {co / cd:6.1f}x (cpu)")
+    for name, m in (("no bound binding", free), ("bound binding (loaded)", ~free)):
+        if m.any():
+            print(f"      objective (direct - {other}) / {other}, {name} ({m.sum()} f): "
+                  f"{rel[m].min():+.2e} .. {rel[m].max():+.2e}")
 
 
 if __name__ == "__main__":

@@ -15,9 +15,9 @@ from beamforming.polynomial import (
     steer_output,
 )
 from beamforming.polynomial_methods import steered_design
-from beamforming.polynomial_solver import solve_rlsfip
+from beamforming.polynomial_solver import prototype_rhs, quad_objective, solve_rlsfip
 from beamforming.registry import default_transfer
-from beamforming.rlsfi import design_rlsfi
+from beamforming.rlsfi import design_rlsfi, gram
 from sim.geometry import Directions, ring_grid, sphere_grid
 from sim.head import default_head
 
@@ -167,3 +167,94 @@ def test_registry_steers_one_memoised_design(head):
     np.testing.assert_array_equal(w2, des.weights(Directions.from_degrees(150, 90)))
     with pytest.raises(ValueError, match="steering range"):
         design_weights("rlsfip_1d", head, f, Directions.from_degrees(200, 90), **params)
+
+
+def _judge(head, design, looks):
+    """(objective, largest |d_i^T w_i - 1|, lowest prototype WNG in dB) of a design,
+    recomputed from its coefficients (not from the solver's report)."""
+    W = design.weights_at(looks)
+    d = head.transfer(design.freqs_hz, looks)
+    G = head.transfer(design.freqs_hz, RING)
+    B = np.stack([desired_response(RING, looks[i]) for i in range(looks.n)], axis=1)
+    obj = quad_objective(gram(G), prototype_rhs(G, B), float(np.sum(B ** 2)), W)
+    resp = np.sum(d * W, axis=2)
+    wng = 10 * np.log10(np.abs(resp) ** 2 / np.sum(np.abs(W) ** 2, axis=2))
+    return obj, np.abs(resp - 1).max(), wng.min()
+
+
+def test_direct_solver_is_the_optimum_where_no_wng_bound_binds(head):
+    # 3 and 6 kHz, -20 dB: the bound is inactive (fast solver: every multiplier
+    # below 1e-12, measured 1.4e-14), so the closed form is the RLSFIP optimum; judged by the objective
+    # and the constraints of each solution, against cvxpy/Clarabel and the fast solver
+    looks = ring_prototypes(15.0)
+    f = np.array([3000.0, 6000.0])
+    sols = {s: design_rlsfip(head, f, RING, looks, 6, -20.0, solver=s)
+            for s in ("direct", "fast", "cvxpy")}
+    assert np.all(sols["fast"].mu < 1e-12) and np.all(sols["direct"].mu == 0)
+    judged = {s: _judge(head, d, looks) for s, d in sols.items()}
+    for s in ("direct", "fast"):
+        obj, viol, wng = judged[s]
+        assert viol < 1e-12 and wng >= -20.0 - 1e-9              # measured 5e-15
+        # measured: all three objectives agree to 1.4e-15 relative
+        np.testing.assert_allclose(obj, judged["cvxpy"][0], rtol=1e-11)
+    assert judged["cvxpy"][1] < 1e-9                             # Clarabel: 1.3e-15
+
+
+def test_direct_solver_loading_is_feasible_and_bounds_the_optimum(head):
+    # 300 and 1000 Hz at -5 dB: bounds bind, the uniform loading restores them all;
+    # its objective lies above the exact optimum (one multiplier per prototype), by
+    # a measured 2.8 % (300 Hz) and 5.7 % (1 kHz)
+    looks = ring_prototypes(15.0)
+    f = np.array([300.0, 1000.0])
+    direct = design_rlsfip(head, f, RING, looks, 6, -5.0, solver="direct")
+    fast = design_rlsfip(head, f, RING, looks, 6, -5.0, solver="fast")
+    assert np.all(direct.mu > 0) and direct.feasible.all()
+    obj, viol, wng = _judge(head, direct, looks)
+    # measured: violation 2e-15, the binding WNG 1.4e-5 dB above the bound
+    assert viol < 1e-12 and -5.0 - 1e-9 <= wng < -5.0 + 1e-3
+    assert np.all(obj >= fast.objective * (1 - 1e-12))
+    assert np.all(obj <= fast.objective * 1.08)
+
+
+def _off_prototype_targets(head, method, freqs, looks, fixed_every):
+    """The design targets (beamforming.polynomial_measures.target_summary) of a
+    registered polynomial method at its defaults, at looks between its prototypes."""
+    from beamforming.polynomial_measures import fixed_di, steering_measures, target_summary
+    from beamforming.polynomial_methods import design_of
+
+    p = method_params(method)
+    des, grid = design_of(method, head, freqs, default_transfer(head))
+    plane = method == "rlsfip_1d"
+    G = head.transfer(freqs, grid)
+    m = steering_measures(des, head, looks, grid, G=G, fixed_every=looks.n + 1, plane=plane)
+    ref = fixed_di(head, freqs, grid, G, looks, fixed_every, p["wng_db"],
+                   p["beamwidth_deg"], plane=plane)
+    return target_summary(m, freqs, p["wng_db"], fixed_di_db=ref)
+
+
+def test_rlsfip_1d_meets_the_targets_between_its_prototypes(head):
+    # every 1 deg off the 5-deg prototypes; the full run (513 frequencies, every
+    # 0.5 deg, benchmarks/polynomial_sweep.py --fir-freqs) measured 0.006 dB,
+    # -20.31 dB and 0.19 dB: these 25 frequencies 0.005 dB, -20.28 dB, 0.18 dB
+    freqs = np.linspace(300.0, 7500.0, 25)
+    az = np.setdiff1d(np.arange(0.0, 181.0), np.arange(0.0, 181.0, 5.0))
+    looks = Directions.from_degrees(az, np.full(az.size, 90.0))
+    s = _off_prototype_targets(head, "rlsfip_1d", freqs, looks, 1)
+    assert s["max_distortion_db"] <= 0.01
+    assert s["min_wng_db"] >= -20.4
+    assert s["max_mean_di_loss_db"] <= 0.25
+    assert np.all(np.isfinite(s["mean_di_loss_db"]))
+
+
+def test_rlsfip_2d_meets_the_targets_between_its_prototypes(head):
+    # halfway between the 5-deg azimuths and the 8-deg rings (the worst places);
+    # full run (513 frequencies, 2.5-deg grid): 0.26 dB, -20.04 dB, 0.10 dB; these 13
+    # frequencies: 0.22 dB, -19.97 dB, 0.09 dB
+    freqs = np.linspace(300.0, 7500.0, 13)
+    aa, tt = np.meshgrid(np.arange(2.5, 180.0, 5.0), np.arange(74.0, 110.0, 8.0),
+                         indexing="ij")
+    looks = Directions.from_degrees(aa.ravel(), tt.ravel())
+    s = _off_prototype_targets(head, "rlsfip_2d", freqs, looks, 3)
+    assert s["max_distortion_db"] <= 0.3
+    assert s["min_wng_db"] >= -20.1
+    assert s["max_mean_di_loss_db"] <= 0.15
