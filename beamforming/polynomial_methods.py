@@ -15,9 +15,10 @@ the 8.75 cm head). Two things must follow that:
 
 * the *degree* (the weights themselves): a polynomial of degree P in the azimuth
   coordinate follows a phase that turns by about ``k a pi`` over the 180-deg range
-  only if P is comparable to it; a least-squares fit of the fixed designs loses DI
-  at 5 kHz with degree 6 and none that matters from degree 12, so the azimuth order
-  is 12 (1-D and 2-D). The polar-angle range is 40 deg, a fifth of that: degree 3;
+  only if P is comparable to it: degree 6 loses DI against the fixed designs however
+  close its prototypes (the loss grows with frequency), degree 12 follows them, so
+  the azimuth order is 12 (1-D and 2-D). The polar-angle range is 40 deg, under a
+  quarter of that: degree 3;
 * the *prototype spacing* (distortionlessness between them): the response
   ``d(D)^T w(D)`` is only constrained at the prototypes, and a polynomial of higher
   degree oscillates more between them, so the spacing must shrink as the degree
@@ -52,7 +53,8 @@ from beamforming.registry import method_params, register
 from sim.blas import blas_threads
 from sim.geometry import Directions
 
-__all__ = ["prototype_looks", "design_problem", "steered_design", "design_of", "clear_memo", "POLYNOMIAL_METHODS"]
+__all__ = ["prototype_looks", "design_problem", "steered_design", "design_of", "clear_memo",
+           "POLYNOMIAL_METHODS"]
 
 #: The registered polynomial methods and their dimension.
 POLYNOMIAL_METHODS = {"rlsfip_1d": "1d", "rlsfip_2d": "2d"}

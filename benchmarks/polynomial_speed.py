@@ -17,6 +17,8 @@ designs run), each side given the same precomputed ``G``. Printed, wall and CPU 
 * the fixed RLSFI design of the same grid for one look (90, 90 deg) and for the
   study's 7 target looks (0..180 deg in 30-deg steps, theta 90 deg), and the ratios:
   the polynomial covers the whole steering range;
+* with ``--previous``, the defaults before the sweep with the fast solver (the
+  previous default design) on the same frequencies;
 * on ``--ref-freqs`` of the frequencies (evenly picked), the direct solver against the
   exact interior point (``fast``, the previous default solver) on the same problem:
   the time ratio and the objectives ``(direct - fast) / fast`` where no WNG bound binds
@@ -42,9 +44,16 @@ from sim.geometry import Directions
 from sim.head.sphere import default_head
 
 
-def design(dim, head, freqs, G, solver):
-    """The registered default design of ``dim`` on ``freqs`` from the given ``G``."""
-    p = method_params(f"rlsfip_{dim}")
+#: The defaults before the sweep of benchmarks/polynomial_sweep.py (with the fast solver).
+PREVIOUS = {"1d": dict(order=6, prototype_step_deg=7.5),
+            "2d": dict(order=6, order_theta=2, prototype_step_deg=7.5,
+                       prototype_theta_step_deg=10.0)}
+
+
+def design(dim, head, freqs, G, solver, **params):
+    """The registered default design of ``dim`` (``params`` changed) on ``freqs`` from
+    the given ``G``."""
+    p = dict(method_params(f"rlsfip_{dim}"), **params)
     looks, order, grid, steering = design_problem(dim, head, p)
     return design_rlsfip(head, freqs, grid, looks, order, p["wng_db"], p["beamwidth_deg"],
                          solver, G=G, steering=steering, infeasible="max_wng")
@@ -64,6 +73,9 @@ def main(argv=None):
                     help="frequencies for the direct-vs-fast comparison (default 8)")
     ap.add_argument("--cvxpy-freqs", type=int, default=0,
                     help="frequencies for the direct-vs-cvxpy comparison (default 0: none)")
+    ap.add_argument("--previous", action="store_true",
+                    help="also time the previous defaults (order 6, 7.5-deg prototypes, "
+                         "2-D (6, 2) on 10-deg rings) with the fast solver")
     ap.add_argument("--dim", choices=["1d", "2d", "both"], default="both",
                     help="default: both")
     args = ap.parse_args(argv)
@@ -73,10 +85,10 @@ def main(argv=None):
     freqs = fir_freqs(1024, 16000.0) if args.freqs == 0 else np.linspace(0, 8000, args.freqs)
     with blas_threads(1):
         for dim in (["1d", "2d"] if args.dim == "both" else [args.dim]):
-            run(dim, head, freqs, args.ref_freqs, args.cvxpy_freqs)
+            run(dim, head, freqs, args.ref_freqs, args.cvxpy_freqs, args.previous)
 
 
-def run(dim, head, freqs, n_ref, n_cvx):
+def run(dim, head, freqs, n_ref, n_cvx, previous):
     p = method_params(f"rlsfip_{dim}")
     grid = design_problem(dim, head, p)[2]
     tg, cg, G = _timed(lambda: head.transfer(freqs, grid))
@@ -102,6 +114,11 @@ def run(dim, head, freqs, n_ref, n_cvx):
           f"polynomial / fixed {cp / c1:5.1f}x (cpu)")
     print(f"   fixed RLSFI, 7 study looks    wall {t7:7.2f} s  cpu {c7:7.2f} s  "
           f"polynomial / fixed {cp / c7:5.1f}x (cpu)")
+    if previous:
+        tq, cq, old = _timed(lambda: design(dim, head, freqs, G, "fast", **PREVIOUS[dim]))
+        print(f"   previous defaults (fast)      wall {tq:7.2f} s  cpu {cq:7.2f} s  "
+              f"previous / polynomial {cq / cp:5.1f}x (cpu), order {old.order}, "
+              f"{old.prototypes.n} prototypes")
     for other, n in (("fast", n_ref), ("cvxpy", n_cvx)):
         if n:
             compare(dim, head, freqs, G, other, n)
@@ -113,9 +130,12 @@ def compare(dim, head, freqs, G, other, n):
     td, cd, d = _timed(lambda: design(dim, head, freqs[k], G[k], "direct"))
     to, co, o = _timed(lambda: design(dim, head, freqs[k], G[k], other))
     rel = (d.objective - o.objective) / o.objective
+    dk = head.transfer(freqs[k], d.prototypes)
+    viol = [np.abs(np.sum(dk * x.weights_at(x.prototypes), axis=2) - 1).max() for x in (d, o)]
     free = d.mu[:, 0] == 0
     print(f"   on {k.size} frequencies: {other:5s} wall {to:7.2f} s cpu {co:7.2f} s, direct "
-          f"wall {td:6.2f} s cpu {cd:6.2f} s: {other} / direct {co / cd:6.1f}x (cpu)")
+          f"wall {td:6.2f} s cpu {cd:6.2f} s: {other} / direct {co / cd:6.1f}x (cpu); largest "
+          f"|d^T w - 1| at the prototypes: direct {viol[0]:.1e}, {other} {viol[1]:.1e}")
     for name, m in (("no bound binding", free), ("bound binding (loaded)", ~free)):
         if m.any():
             print(f"      objective (direct - {other}) / {other}, {name} ({m.sum()} f): "

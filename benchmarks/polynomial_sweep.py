@@ -97,7 +97,8 @@ def sweep(args):
     t0 = time.perf_counter()
     ref = fixed_di(head, freqs, grid, G, looks, every, p["wng_db"], p["beamwidth_deg"],
                    plane=dim == "1d")
-    print(f"[{dim}] {freqs.size} frequencies {freqs[0]:g}..{freqs[-1]:g} Hz, {looks.n} evaluation looks "
+    print(f"[{dim}] {freqs.size} frequencies {freqs[0]:g}..{freqs[-1]:g} Hz, {looks.n} "
+          f"evaluation looks "
           f"(DI against the fixed design at {np.sum(~np.isnan(ref[0])):d}; those fixed "
           f"designs {time.perf_counter() - t0:.1f} s), {grid.n} design directions")
     print("   solver  order   az step  th step  protos  terms  time s  s/freq  max dist dB  "
@@ -115,7 +116,8 @@ def sweep(args):
         m = steering_measures(d, head, looks, grid, G=G, fixed_every=looks.n + 1,
                               plane=dim == "1d")
         s = target_summary(m, freqs, p["wng_db"], fixed_di_db=ref)
-        print(f"   {solver:7s} {str(order):7s} {sa:7g}  {st or 0:7g}  {proto.n:6d}  {d.n_terms:5d}  "
+        print(f"   {solver:7s} {str(order):7s} {sa:7g}  {st or 0:7g}  {proto.n:6d}  "
+              f"{d.n_terms:5d}  "
               f"{dt:6.1f}  {dt / freqs.size:6.3f}  {s['max_distortion_db']:11.3f}  "
               f"{s['min_wng_db']:10.2f}  {s['max_mean_di_loss_db']:8.2f} "
               f"(at {s['worst_di_look_deg'][0]:g}, {s['worst_di_look_deg'][1]:g} deg)"

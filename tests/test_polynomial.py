@@ -183,9 +183,10 @@ def _judge(head, design, looks):
 
 
 def test_direct_solver_is_the_optimum_where_no_wng_bound_binds(head):
-    # 3 and 6 kHz, -20 dB: the bound is inactive (fast solver: every multiplier
-    # below 1e-12, measured 1.4e-14), so the closed form is the RLSFIP optimum; judged by the objective
-    # and the constraints of each solution, against cvxpy/Clarabel and the fast solver
+    # 3 and 6 kHz, -20 dB: the bound is inactive (fast solver: every multiplier below
+    # 1e-12, measured 1.4e-14), so the closed form is the RLSFIP optimum; judged by the
+    # objective and the constraints of each solution, against cvxpy/Clarabel and the
+    # fast solver
     looks = ring_prototypes(15.0)
     f = np.array([3000.0, 6000.0])
     sols = {s: design_rlsfip(head, f, RING, looks, 6, -20.0, solver=s)
@@ -258,3 +259,9 @@ def test_rlsfip_2d_meets_the_targets_between_its_prototypes(head):
     assert s["max_distortion_db"] <= 0.3
     assert s["min_wng_db"] >= -20.1
     assert s["max_mean_di_loss_db"] <= 0.15
+
+
+def test_more_prototypes_than_unknowns_is_refused(head):
+    # order 1 on N = 12 microphones: 24 unknowns, 25 distortionless constraints
+    with pytest.raises(ValueError, match="more distortionless constraints than the 24"):
+        design_rlsfip(head, FREQS, RING, ring_prototypes(7.5), 1, solver="direct")

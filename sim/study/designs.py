@@ -38,7 +38,8 @@ DESIGN_MODULES = ("beamforming.beamformer", "beamforming.registry", "beamforming
                   "beamforming.rlsfi_fast", "beamforming.rlsfi_cvxpy",
                   "beamforming.desired", "beamforming.fir", "beamforming.measures",
                   "beamforming.baselines", "beamforming.mvdr", "beamforming.polynomial",
-                  "beamforming.polynomial_solver", "beamforming.polynomial_methods")
+                  "beamforming.polynomial_solver", "beamforming.polynomial_direct",
+                  "beamforming.polynomial_methods")
 
 
 @dataclass(frozen=True, eq=False)
