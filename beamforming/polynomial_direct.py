@@ -9,14 +9,14 @@ solution, and its Hessian ``S kron A^T`` (``S = V^T V``, ``A = G^H G``) is a Kro
 product, so everything has a closed form (Lagrange multipliers ``nu``)::
 
     X = S^{-1} (V^T C + V^T diag(nu) conj(D)) A^{-T},      Z nu = 1 - (v_i^T X_0 d_i)_i,
-    Z = (V S^{-1} V^T) o (D A^{-T} D^H)                     (o: elementwise product)
+    Z = (V S^{-1} V^T) o (D A^{-1} D^H)                     (o: elementwise product)
 
 (``C`` rows ``c_i = G^H b_i``, ``X_0`` the first term alone). ``Z`` is the I x I Gram
 matrix of the constraints in the inverse-Hessian metric: the elementwise product of a
 K-term and an N-term Gram matrix (Schur: positive semidefinite), formed in
 ``O(I^2 (K + N))`` and factored once, instead of an interior point's
-``O(K N I^2)`` per iteration. With ``A^T = conj(Q) Lam Q^T``, ``beta = D Q``:
-``(D A^{-T} D^H) = beta Lam^{-1} beta^H``.
+``O(K N I^2)`` per iteration. With ``A = Q Lam Q^H`` (so ``A^T = conj(Q) Lam Q^T``)
+and ``beta = D Q``: ``D A^{-1} D^H = beta Lam^{-1} beta^H``.
 
 Where the solution breaks a WNG bound (the superdirective low frequencies), the
 bound is restored by *uniform* diagonal loading ``A + mu I`` (the same closed form with

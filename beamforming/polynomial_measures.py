@@ -101,16 +101,14 @@ def steering_measures(design, head, looks: Directions, grid: Directions, *,
     fdi = np.full((f.size, n), np.nan)
     gamma = 10 ** (design.wng_bound_db / 10)
     for i in range(0, n, max(int(fixed_every), 1)):
-        b = desired_response(grid, looks[i], beamwidth_deg)
-        wf = fixed_weights(G, A, b, d[:, i], gamma)
+        wf, num, fdi[:, i] = _fixed_look(G, A, grid, looks[i], d[:, i], gamma, beamwidth_deg,
+                                         Cd)
         Bp = np.matmul(G, W[:, i, :, None])[..., 0]
         Bf = np.matmul(G, wf[:, :, None])[..., 0]
         with np.errstate(divide="ignore", invalid="ignore"):
             perr[:, i] = 10 * np.log10(np.sum(np.abs(Bp - Bf) ** 2, axis=1)
                                        / np.sum(np.abs(Bf) ** 2, axis=1))
-            num = np.abs(np.sum(d[:, i] * wf, axis=1)) ** 2
             fwng[:, i] = 10 * np.log10(num / np.sum(np.abs(wf) ** 2, axis=1))
-            fdi[:, i] = 10 * np.log10(num / np.einsum("fn,fnk,fk->f", wf.conj(), Cd, wf).real)
     with np.errstate(divide="ignore", invalid="ignore"):
         return dict(looks=looks, distortion_db=20 * np.log10(np.abs(resp)),
                     wng_db=10 * np.log10(np.abs(resp) ** 2 / ww),
@@ -140,11 +138,18 @@ def fixed_di(head, freqs_hz, grid, G, looks: Directions, every: int, wng_db: flo
     gamma = 10 ** (wng_db / 10)
     out = np.full((f.size, looks.n), np.nan)
     for i in range(0, looks.n, max(int(every), 1)):
-        wf = fixed_weights(G, A, desired_response(grid, looks[i], beamwidth_deg), d[:, i],
-                           gamma)
-        num = np.abs(np.sum(d[:, i] * wf, axis=1)) ** 2
-        out[:, i] = 10 * np.log10(num / np.einsum("fn,fnk,fk->f", wf.conj(), Cd, wf).real)
+        out[:, i] = _fixed_look(G, A, grid, looks[i], d[:, i], gamma, beamwidth_deg, Cd)[2]
     return out
+
+
+def _fixed_look(G, A, grid, look, d, gamma, beamwidth_deg, Cd):
+    """The fixed design of one look: weights (F, N), ``|d^T w|^2`` (F,) and DI (dB, F)
+    against the noise matrix Cd."""
+    wf = fixed_weights(G, A, desired_response(grid, look, beamwidth_deg), d, gamma)
+    num = np.abs(np.sum(d * wf, axis=1)) ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        di = 10 * np.log10(num / np.einsum("fn,fnk,fk->f", wf.conj(), Cd, wf).real)
+    return wf, num, di
 
 
 def target_summary(m: dict, freqs_hz, wng_bound_db: float, fixed_di_db=None,
