@@ -95,8 +95,10 @@ def sweep(args):
     looks = evaluation_looks(dim, steering, args.look_step or (1.0 if dim == "1d" else 2.5))
     every = args.fixed_every or (1 if dim == "1d" else 6)
     t0 = time.perf_counter()
+    # 2-D: the design grid is the DI's sphere_grid(5), so its transfers serve both
+    G_di = G if dim == "2d" else None
     ref = fixed_di(head, freqs, grid, G, looks, every, p["wng_db"], p["beamwidth_deg"],
-                   plane=dim == "1d")
+                   plane=dim == "1d", G_di=G_di)
     print(f"[{dim}] {freqs.size} frequencies {freqs[0]:g}..{freqs[-1]:g} Hz, {looks.n} "
           f"evaluation looks "
           f"(DI against the fixed design at {np.sum(~np.isnan(ref[0])):d}; those fixed "
@@ -110,11 +112,16 @@ def sweep(args):
         proto = prototype_looks(az, sa, th, st)
         order = P if dim == "1d" else (P, Q)
         t0 = time.perf_counter()
-        d = design_rlsfip(head, freqs, grid, proto, order, p["wng_db"], p["beamwidth_deg"],
-                          G=G, steering=steering, infeasible="max_wng", solver=solver)
+        try:
+            d = design_rlsfip(head, freqs, grid, proto, order, p["wng_db"],
+                              p["beamwidth_deg"], G=G, steering=steering,
+                              infeasible="max_wng", solver=solver)
+        except ValueError as e:                 # e.g. more prototypes than unknowns
+            print(f"   {solver:7s} {str(order):7s} {sa:7g}  {st or 0:7g}  skipped: {e}")
+            continue
         dt = time.perf_counter() - t0
         m = steering_measures(d, head, looks, grid, G=G, fixed_every=looks.n + 1,
-                              plane=dim == "1d")
+                              plane=dim == "1d", G_di=G_di)
         s = target_summary(m, freqs, p["wng_db"], fixed_di_db=ref)
         print(f"   {solver:7s} {str(order):7s} {sa:7g}  {st or 0:7g}  {proto.n:6d}  "
               f"{d.n_terms:5d}  "
