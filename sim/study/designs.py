@@ -38,7 +38,8 @@ DESIGN_VERSION = 4
 DESIGN_MODULES = ("beamforming.beamformer", "beamforming.registry", "beamforming.rlsfi",
                   "beamforming.rlsfi_fast", "beamforming.rlsfi_cvxpy",
                   "beamforming.desired", "beamforming.fir", "beamforming.measures",
-                  "beamforming.polynomial", "beamforming.polynomial_solver")
+                  "beamforming.polynomial", "beamforming.polynomial_solver",
+                  "beamforming.polynomial_direct")
 
 
 @dataclass(frozen=True, eq=False)
