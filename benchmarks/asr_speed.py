@@ -38,17 +38,11 @@ from sim.head.base import frontmost_mic  # noqa: E402
 from sim.metrics import FwSegSnrReference  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 from sim.scene import build_head, build_room  # noqa: E402
-from sim.study import (  # noqa: E402
-    apply_mismatch,
-    design_beamformers,
-    direction_key,
-    dry_signals,
-    effective_response,
-    render,
-    room_description,
-    source_rirs,
-    study_plan,
-)
+from sim.evaluate.designs import design_beamformers  # noqa: E402
+from sim.evaluate.keys import direction_key, room_description  # noqa: E402
+from sim.evaluate.plan import dry_signals, study_plan  # noqa: E402
+from sim.evaluate.rirs import apply_mismatch, source_rirs  # noqa: E402
+from sim.study.scoring import effective_response, render  # noqa: E402
 from sim.study.asr import study_utterances  # noqa: E402
 
 

@@ -78,7 +78,9 @@ def main(argv=None) -> int:
     from sim.head.base import frontmost_mic
     from sim.scenario import load_scenario
     from sim.scene import build_head
-    from sim.study import direction_key, dry_signals, run_study, study_plan
+    from sim.evaluate.keys import direction_key
+    from sim.evaluate.plan import dry_signals, study_plan
+    from sim.study.engine import run_study
 
     sc = load_scenario(args.scenario)
     tmp = None
@@ -122,7 +124,9 @@ def main(argv=None) -> int:
 
     # naive: same RIRs, FIRs and dry signals (from the cache / loaded before timing)
     from sim.scene import build_room
-    from sim.study import design_beamformers, room_description, source_rirs
+    from sim.evaluate.designs import design_beamformers
+    from sim.evaluate.keys import room_description
+    from sim.evaluate.rirs import source_rirs
 
     head = build_head(sc)
     room = build_room(sc, head)

@@ -35,7 +35,9 @@ from sim.cache import Cache, parse_size
 from sim.checks import writable_dir
 from sim.cli import Interrupted, Parser, run_cli
 from sim.scenario import ScenarioError, load_scenario
-from sim.study import claims, design_table, run_study
+from sim.study.claims import claims
+from sim.study.engine import run_study
+from sim.study.tables import design_table
 from sim.study.asr import asr_table
 from sim.study.motion import run_motion_study
 from sim.study.motion_report import summary_markdown

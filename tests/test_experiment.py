@@ -18,13 +18,13 @@ import pandas as pd
 import pytest
 
 from sim.cache import Cache
+from sim.evaluate.designs import design_cached
 from sim.head.base import frontmost_mic
 from sim.metrics import fwsegsnr, si_sdr
 from sim.scenario import load_scenario
 from sim.scene import build_head, build_room, simulate_scene
 from sim.study import (
     TargetScorer,
-    design_cached,
     effective_response,
     evaluate_scene,
     naive_output,

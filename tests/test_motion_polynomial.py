@@ -16,7 +16,7 @@ from sim.motion.steering import (
     steering_looks,
 )
 from sim.room import HeadRoom
-from sim.study.designs import TransferMemo
+from sim.evaluate.designs import TransferMemo
 
 FS = 16000
 

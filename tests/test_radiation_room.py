@@ -220,7 +220,7 @@ def test_study_rirs_use_the_loudspeaker(tmp_path):
     RIRs of a RadiatingSource facing the head, cached under their own key."""
     from sim.cache import Cache
     from sim.radiation.spec import DirectivitySpec
-    from sim.study.rirs import source_rirs
+    from sim.evaluate.rirs import source_rirs
     room = HeadRoom(FreeFieldArray(TWO_MICS), dimensions=(6.0, 5.0, 3.0), head_position=HEAD,
                     mode="anechoic")
     cache = Cache(tmp_path)

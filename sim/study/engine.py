@@ -15,9 +15,9 @@ direction known:
 The engine never forms 12-channel mixtures (:mod:`sim.study.scoring`):
 
 1. RIRs are computed once per *distinct* source position (7 target + 12 interferer
-   positions for the default grid), cached on disk (:mod:`sim.study.rirs`).
+   positions for the default grid), cached on disk (:mod:`sim.evaluate.rirs`).
 2. One design per (look direction, method): 7 looks x 2 methods = 14
-   (:mod:`sim.study.designs`).
+   (:mod:`sim.evaluate.designs`).
 3. Each source reaches each channel through one effective response, one convolution
    of its dry signal per (source, channel).
 4. The target component of a (target, channel) pair is the same for every interferer
@@ -36,32 +36,20 @@ import pandas as pd
 
 from sim.asr import asr_score, direct_path_delay
 from sim.cache import Cache
-from sim.head.base import frontmost_mic
+from sim.evaluate.designs import TransferMemo, design_beamformers
+from sim.evaluate.executor import Executor
+from sim.evaluate.keys import direction_key, room_description
+from sim.evaluate.pipeline import PerScene, eval_inputs, per_scene_stage, score_plan
+from sim.evaluate.plan import StudyPlan, check_study_memory, column, dry_signals, run_plan
+from sim.evaluate.progress import progress_bar
+from sim.evaluate.rirs import apply_mismatch, source_rirs
+from sim.evaluate.scene_designs import scene_methods
+from sim.evaluate.scenes import EvalInputs, channel_response, firs_of, plan_units
 from sim.scenario import load_scenario
 from sim.scene import build_head, build_room
-from sim.selfnoise import noise_output
-from sim.study.asr import (
-    asr_columns,
-    check_study_transcripts,
-    image_signal,
-    score_columns,
-    study_utterances,
-)
-from sim.study.designs import TransferMemo, design_beamformers
+from sim.study.asr import asr_columns, check_study_transcripts, score_columns, study_utterances
 from sim.study.page import listening_audio
-from sim.study.plan import (
-    StudyPlan,
-    check_study_memory,
-    column,
-    direction_key,
-    dry_signals,
-    run_plan,
-)
 from sim.study.report import summary_table, write_report
-from sim.study.rirs import apply_mismatch, room_description, source_rirs
-from sim.study.scene_designs import design_scenes, scene_methods, scene_noise, scene_noise_stds
-from sim.study.scoring import TargetScorer, effective_response, render
-from sim.study.workers import blas_threads, process_pool, progress_bar
 
 __all__ = ["StudyResult", "run_study"]
 
@@ -80,7 +68,7 @@ class StudyResult:
         ``{(look_key, method): DesignResult}`` of the fixed designs.
     scene_designs : dict
         ``{(scene_index, method): DesignResult}`` of the per-scene designs
-        (:mod:`sim.study.scene_designs`: the oracle, the LCMV towards each interferer).
+        (:mod:`sim.evaluate.scene_designs`: the oracle, the LCMV towards each interferer).
     design_curves : DataFrame
         WNG and DI per frequency of every design: ``freq_hz, method, look_azimuth_deg,
         look_theta_deg, wng_db, di_db``.
@@ -107,76 +95,146 @@ class StudyResult:
         return summary_table(self.scenes, self.plan.methods, self.plan.metrics)
 
 
-# -- the parallel engine ------------------------------------------------------------
-#: Work shared with forked worker processes (set before the pool is created).
-_WORK: dict = {}
+# -- stages ----------------------------------------------------------------------------
+@dataclass
+class StudySetup:
+    """A run's scenario, plan, cache, worker count and head, checked before any work."""
 
-def _noise(idx, channel):
-    """The scene's self-noise through a channel (None without self-noise)."""
-    W = _WORK
-    if W.get("noise_stds") is None:
-        return None
-    v = scene_noise(W["n_mics"], W["n"], W["noise_stds"][idx], W["seed"], idx)
-    kind, arg = channel
-    return v[arg] if kind == "mic" else noise_output(v, W["firs"][arg])
-
-
-def _channel_response(channel, pos_key):
-    """Response of a source position through a channel: a mic or a design's FIR."""
-    rir = _WORK["rirs"][pos_key]
-    kind, arg = channel
-    if kind == "mic":
-        return rir[arg]
-    return effective_response(rir, _WORK["firs"][arg])
+    scenario: object
+    plan: StudyPlan
+    cache: Cache
+    workers: int
+    head: object
+    memo: TransferMemo
 
 
-def _unit(task):
-    """Score all scenes of one target position through one channel.
-
-    task = (column_prefix, channel, target name, target position key,
-    [(scene_index, ((interferer name, position key), ...))]).
-    Returns [(scene_index, {column: value})].
-    """
-    prefix, channel, tname, tkey, scenes = task
-    W = _WORK
-    n = W["n"]
-    resp = _channel_response(channel, tkey)
-    y_t = render(W["dry"][tname], resp, n)
-    scorer = TargetScorer(y_t, W["fs"], [m for m in W["metrics"] if m != "asr"])
-    asr = None
-    if "asr" in W["metrics"]:          # the target alone through this channel: a ceiling
-        utts, delay = W["asr_utterances"][tname], direct_path_delay(resp)
-        asr = score_columns(image_signal(prefix), asr_score(y_t, W["fs"], utts, delay=delay))
-    out = []
-    for idx, interferers in scenes:
-        y = y_t.copy()
-        for iname, ikey in interferers:
-            y += render(W["dry"][iname], _channel_response(channel, ikey), n)
-        v = _noise(idx, channel)
-        if v is not None:
-            y += v
-        row = {column(prefix, m): v for m, v in scorer.score(y).items()}
-        if asr is not None:
-            row.update(asr)
-            row.update(score_columns(prefix, asr_score(y, W["fs"], utts, delay=delay)))
-        out.append((idx, row))
-    return out
+def _setup(scenario, quick, cache, workers, scene_filter, duration_s) -> StudySetup:
+    if isinstance(scenario, (str, os.PathLike)):
+        scenario = load_scenario(scenario)
+    if not isinstance(cache, Cache):
+        cache = Cache(cache)
+    workers = int(workers) if workers is not None else max(1, min(2, os.cpu_count() or 1))
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1 (got {workers})")
+    plan = run_plan(scenario, quick, duration_s, scene_filter, self_noise=True)
+    if "asr" in plan.metrics:
+        check_study_transcripts(plan)        # before any expensive work
+    head = build_head(scenario)
+    check_study_memory(plan, head.n_mics, workers,
+                       "speech.quick_duration_s" if quick and duration_s is None
+                       else "speech.duration_s")
+    return StudySetup(scenario, plan, cache, workers, head, TransferMemo(head))
 
 
-def _asr_setup(tasks, dry, n, plan, workers) -> tuple[dict, dict]:
+def fixed_designs(setup: StudySetup) -> dict:
+    """``{(look key, method): DesignResult}`` of the methods not designed per scene."""
+    plan = setup.plan
+    looks = list({direction_key(s.look): s.look for s in plan.scenes}.values())
+    per = set(scene_methods(plan.methods, plan.method_params))
+    return design_beamformers(setup.head, looks, [m for m in plan.methods if m not in per],
+                              fs=plan.fs, cache=setup.cache, length=plan.fir_length,
+                              method_params=plan.method_params, transfer=setup.memo)
+
+
+def study_rirs(setup: StudySetup) -> dict:
+    """``{position key: (N, T)}`` of every source position, the mismatch folded in."""
+    plan, head = setup.plan, setup.head
+    room = build_room(setup.scenario, head)
+    positions = [s.target_position for s in plan.scenes] + [
+        p for s in plan.scenes for p in s.interferer_positions]
+    rirs = source_rirs(room, positions, cache=setup.cache,
+                       room_params=room_description(setup.scenario, head),
+                       directivity=plan.source_directivity)
+    return apply_mismatch(rirs, head.n_mics, plan.mismatch, plan.seed)
+
+
+@dataclass
+class AsrSetup:
+    """Utterances per target (scored at each channel) and the dry speech's scores."""
+
+    utterances: dict
+    dry_scores: dict
+
+
+def asr_stage(inputs: EvalInputs, plan: StudyPlan, per: PerScene, workers: int) -> AsrSetup:
     """Utterances of every target that end inside the signals under the largest
-    direct-path delay of any (target, channel) task, and the dry speech's scores."""
-    delays = [direct_path_delay(_channel_response(t[1], t[3])) for t in tasks]
-    utts = study_utterances(plan, n, max(delays))
-    dry_scores = {name: score_columns("dry", asr_score(dry[name], plan.fs, u,
+    direct-path delay of any (target, channel) unit, and the dry speech's scores."""
+    units = plan_units(plan.scenes, plan.methods, per.methods)
+    delays = [direct_path_delay(channel_response(inputs, u.channel, u.target_position))
+              for u in units]
+    utts = study_utterances(plan, inputs.n, max(delays))
+    dry_scores = {name: score_columns("dry", asr_score(inputs.dry[name], plan.fs, u,
                                                        workers=workers))
                   for name, u in utts.items()}
-    return utts, dry_scores
+    return AsrSetup(utts, dry_scores)
+
+
+def scene_table(plan: StudyPlan, rows: dict) -> pd.DataFrame:
+    """One row per scene, in the report's column order and sorting."""
+    records = []
+    for s in plan.scenes:
+        rec = {"theta_int_deg": s.theta_int_deg, "target_azimuth_deg": s.target_azimuth_deg,
+               "interferer_azimuth_deg": s.interferer_azimuth_deg}
+        rec.update(rows[s.index])
+        records.append(rec)
+    df = pd.DataFrame.from_records(records)
+    order = ["theta_int_deg", "target_azimuth_deg", "interferer_azimuth_deg"]
+    chans = ["input"] + list(plan.methods)
+    cols = order + [column(c, m) for m in plan.metrics if m != "asr" for c in chans]
+    if "asr" in plan.metrics:
+        cols += asr_columns(plan.methods)
+    df = df[cols].sort_values(order, ascending=[False, True, True], kind="stable")
+    return df.reset_index(drop=True)
+
+
+def design_curves(designs: dict, scene_des: dict) -> pd.DataFrame:
+    """WNG and DI per frequency of every design; the per-scene designs averaged (in dB)
+    over the scenes of each look."""
+    curves = []
+    for (lk, m), d in designs.items():
+        curves.append(_curve(d.freqs_hz, m, lk, d.wng_db, d.di_db))
+    groups: dict = {}
+    for (_, m), d in scene_des.items():
+        groups.setdefault((direction_key(d.look), m), []).append(d)
+    for (lk, m), ds in groups.items():
+        curves.append(_curve(ds[0].freqs_hz, m, lk, np.mean([d.wng_db for d in ds], axis=0),
+                             np.mean([d.di_db for d in ds], axis=0)))
+    return pd.concat(curves, ignore_index=True)
+
+
+def _curve(freqs, method, lk, wng, di) -> pd.DataFrame:
+    return pd.DataFrame({"freq_hz": freqs, "method": method, "look_azimuth_deg": lk[0],
+                         "look_theta_deg": lk[1], "wng_db": wng, "di_db": di})
+
+
+def _run_info(setup: StudySetup, inputs: EvalInputs, n_designs: int, per: PerScene,
+              asr: AsrSetup | None, quick: bool) -> dict:
+    plan, head, cache = setup.plan, setup.head, setup.cache
+    m0, n = inputs.ref_mic, inputs.n
+    info = {"ref_mic": m0, "ref_mic_position_m": np.asarray(head.mic_positions[m0]).tolist(),
+            "n_samples": n, "duration_s": n / plan.fs, "n_mics": head.n_mics,
+            "n_scenes": len(plan.scenes), "n_positions": len(inputs.rirs),
+            "n_designs": n_designs,
+            "rir_length": int(max(r.shape[1] for r in inputs.rirs.values())),
+            "workers": setup.workers, "quick": quick, "head": repr(head)[:200],
+            "scenario_path": getattr(setup.scenario, "path", None),
+            "cache": {"dir": str(cache.directory) if cache.enabled else None,
+                      "hits": cache.stats.hits, "misses": cache.stats.misses,
+                      "by_kind": dict(cache.stats.by_kind)}}
+    # only where used, so that the default study's run_info keeps its keys
+    if per.methods:
+        info["scene_methods"] = list(per.methods)
+    if plan.self_noise_snr_db is not None:
+        info["self_noise_snr_db"] = plan.self_noise_snr_db
+    if asr is not None:
+        info["asr_utterances_per_signal"] = {k: len(v) for k, v in asr.utterances.items()}
+    return info
 
 
 def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True,
               cache: Cache | str | os.PathLike | None = None, *, workers: int | None = None,
-              scene_filter=None, duration_s: float | None = None) -> StudyResult:
+              scene_filter=None, duration_s: float | None = None,
+              scheduler: str | None = None) -> StudyResult:
     """Run the two-speaker study of a scenario; write the report if ``out_dir`` is given.
 
     Parameters
@@ -193,182 +251,62 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
         Cache for designs, transfer matrices and RIRs (``None``: :class:`Cache()`, i.e.
         ``$HEADROOM_CACHE`` or ``./.cache/headroom``).
     workers : int, optional
-        Worker processes for the RIRs and the metric evaluation (default
-        ``min(2, os.cpu_count())``); 1 runs everything in this process.
+        Worker processes for the metric evaluation (default ``min(2, os.cpu_count())``);
+        1 runs everything in this process.
     scene_filter : callable, optional
         ``scene_filter(StudyScene) -> bool`` to run a subset of the grid.
     duration_s : float, optional
         Override the speech duration (seconds).
+    scheduler : str, optional
+        Address of a running Dask scheduler: the evaluation runs there
+        (:class:`sim.evaluate.executor.Executor`).
     """
     t_start = time.perf_counter()
     timings: dict = {}
-    if isinstance(scenario, (str, os.PathLike)):
-
-        scenario = load_scenario(scenario)
-    if not isinstance(cache, Cache):
-        cache = Cache(cache)
-    workers = int(workers) if workers is not None else max(1, min(2, os.cpu_count() or 1))
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1 (got {workers})")
-    plan = run_plan(scenario, quick, duration_s, scene_filter, self_noise=True)
-    if "asr" in plan.metrics:
-        check_study_transcripts(plan)        # before any expensive work
-
-    # -- head, designs ------------------------------------------------------------------
+    setup = _setup(scenario, quick, cache, workers, scene_filter, duration_s)
+    plan = setup.plan
+    executor = Executor(setup.workers, scheduler, plugins=getattr(setup.scenario, "plugins", ()))
     t0 = time.perf_counter()
-
-    head = build_head(scenario)
-    check_study_memory(plan, head.n_mics, workers,
-                       "speech.quick_duration_s" if quick and duration_s is None
-                       else "speech.duration_s")
-    looks = list({direction_key(s.look): s.look for s in plan.scenes}.values())
-    per_scene = scene_methods(plan.methods, plan.method_params)
-    memo = TransferMemo(head)
-    designs = design_beamformers(head, looks, [m for m in plan.methods if m not in per_scene],
-                                 fs=plan.fs, cache=cache, length=plan.fir_length,
-                                 method_params=plan.method_params, transfer=memo)
+    designs = fixed_designs(setup)
     timings["designs_s"] = time.perf_counter() - t0
-
-    # -- RIRs ---------------------------------------------------------------------------
     t0 = time.perf_counter()
-    room = build_room(scenario, head)
-    positions = [s.target_position for s in plan.scenes] + [
-        p for s in plan.scenes for p in s.interferer_positions]
-    room_params = room_description(scenario, head)
-    rirs = source_rirs(room, positions, cache=cache, room_params=room_params,
-                       directivity=plan.source_directivity)
-    rirs = apply_mismatch(rirs, head.n_mics, plan.mismatch, plan.seed)
+    rirs = study_rirs(setup)
     timings["rirs_s"] = time.perf_counter() - t0
-
-    # -- dry speech -----------------------------------------------------------------------
     t0 = time.perf_counter()
     dry = dry_signals(plan)
-    n = len(next(iter(dry.values())))
     timings["speech_s"] = time.perf_counter() - t0
-
-    # -- per-scene designs (oracle, LCMV towards the scene's interferer) and self-noise ---
     t0 = time.perf_counter()
-    noise_stds = scene_noise_stds(plan, dry, rirs, n)
-    scene_des = design_scenes(head, plan, per_scene, rirs, dry, n, memo, noise_stds)
+    per = per_scene_stage(setup.head, plan, rirs, dry, setup.memo)
     timings["scene_designs_s"] = time.perf_counter() - t0
 
-    # -- evaluation -------------------------------------------------------------------------
     t0 = time.perf_counter()
-    m0 = frontmost_mic(head)
-    groups: dict = {}
-    for s in plan.scenes:
-        groups.setdefault((s.target, s.target_position), []).append(s)
-    firs = {k: d.fir for k, d in designs.items()}
-    tasks = []
-    for (tname, tkey), group in groups.items():
-        sc = [(s.index, s.interferers) for s in group]
-        lk = direction_key(group[0].look)
-        tasks.append(("input", ("mic", m0), tname, tkey, sc))
-        for m in plan.methods:
-            if m not in per_scene:
-                tasks.append((m, ("fir", (lk, m)), tname, tkey, sc))
-        for s in group:
-            for m in per_scene:
-                tasks.append((m, ("fir", (s.index, m)), tname, tkey,
-                              [(s.index, s.interferers)]))
-    firs.update({k: d.fir for k, d in scene_des.items()})
-    tasks.sort(key=lambda t: -len(t[4]))            # heaviest first: balanced pool
-    shared = dict(rirs=rirs, firs=firs, dry=dry, n=n, fs=plan.fs, metrics=plan.metrics,
-                  noise_stds=noise_stds, seed=plan.seed, n_mics=head.n_mics)
-    _WORK.clear()
-    _WORK.update(shared)
-    dry_asr, asr_utts = {}, {}
+    inputs = eval_inputs(setup.head, plan, rirs, dry, firs_of(designs), per)
+    asr = None
     if "asr" in plan.metrics:
-        asr_utts, dry_asr = _asr_setup(tasks, dry, n, plan, workers)
-        _WORK["asr_utterances"] = asr_utts
-    rows: dict[int, dict] = {s.index: dict(dry_asr.get(s.target, {})) for s in plan.scenes}
-    total = sum(len(t[4]) for t in tasks)
-    bar = progress_bar(total, progress, f"{plan.name}: scenes x channels",
-                       unit="scene-channel")
+        asr = asr_stage(inputs, plan, per, setup.workers)
+        inputs.asr_utterances = asr.utterances
+    bar = progress_bar(sum(len(plan.methods) + 1 for _ in plan.scenes), progress,
+                       f"{plan.name}: scenes x channels", unit="scene-channel")
     try:
-        if workers > 1 and len(tasks) > 1:
-            with process_pool(workers) as ex:
-                # submit + result rather than ex.map, whose iterator cancels the pending
-                # futures on Ctrl-C (see process_pool.__exit__ for why that must not be)
-                for fut in [ex.submit(_unit, t) for t in tasks]:
-                    _collect(rows, fut.result(), bar)
-        else:
-            with blas_threads(1):      # measured: multi-threaded BLAS only spins here
-                for t in tasks:
-                    _collect(rows, _unit(t), bar)
+        with executor:
+            rows = score_plan(plan, inputs, per, executor, bar)
     finally:
         bar.close()
-        _WORK.clear()
+    if asr is not None:
+        for s in plan.scenes:
+            rows[s.index] = {**asr.dry_scores.get(s.target, {}), **rows[s.index]}
     timings["evaluation_s"] = time.perf_counter() - t0
 
-    records = []
-    for s in plan.scenes:
-        rec = {"theta_int_deg": s.theta_int_deg, "target_azimuth_deg": s.target_azimuth_deg,
-               "interferer_azimuth_deg": s.interferer_azimuth_deg}
-        rec.update(rows[s.index])
-        records.append(rec)
-    df = pd.DataFrame.from_records(records)
-    order = ["theta_int_deg", "target_azimuth_deg", "interferer_azimuth_deg"]
-    chans = ["input"] + list(plan.methods)
-    cols = order + [column(c, m) for m in plan.metrics if m != "asr" for c in chans]
-    if "asr" in plan.metrics:
-        cols += asr_columns(plan.methods)
-    df = df[cols].sort_values(order, ascending=[False, True, True], kind="stable")
-    df = df.reset_index(drop=True)
-
-    curves = []
-    for (lk, m), d in designs.items():
-        curves.append(pd.DataFrame({"freq_hz": d.freqs_hz, "method": m,
-                                    "look_azimuth_deg": lk[0], "look_theta_deg": lk[1],
-                                    "wng_db": d.wng_db, "di_db": d.di_db}))
-    curves += _scene_curves(scene_des)
-    curves = pd.concat(curves, ignore_index=True)
+    df = scene_table(plan, rows)
+    curves = design_curves(designs, per.designs)
     timings["total_s"] = time.perf_counter() - t_start
-    info = {"ref_mic": m0, "ref_mic_position_m": np.asarray(head.mic_positions[m0]).tolist(),
-            "n_samples": n, "duration_s": n / plan.fs, "n_mics": head.n_mics,
-            "n_scenes": len(plan.scenes), "n_positions": len(rirs),
-            "n_designs": len(designs) + len(scene_des),
-            "rir_length": int(max(r.shape[1] for r in rirs.values())),
-            "workers": workers, "quick": quick, "head": repr(head)[:200],
-            "scenario_path": getattr(scenario, "path", None),
-            "cache": {"dir": str(cache.directory) if cache.enabled else None,
-                      "hits": cache.stats.hits, "misses": cache.stats.misses,
-                      "by_kind": dict(cache.stats.by_kind)}}
-    # only where used, so that the default study's run_info keeps its keys
-    if per_scene:
-        info["scene_methods"] = list(per_scene)
-    if plan.self_noise_snr_db is not None:
-        info["self_noise_snr_db"] = plan.self_noise_snr_db
-    if asr_utts:
-        info["asr_utterances_per_signal"] = {k: len(v) for k, v in asr_utts.items()}
+    info = _run_info(setup, inputs, len(designs) + len(per.designs), per, asr, quick)
     result = StudyResult(scenes=df, designs=designs, design_curves=curves, plan=plan,
-                         timings=timings, info=info, scene_designs=scene_des)
+                         timings=timings, info=info, scene_designs=per.designs)
     if out_dir is not None:
-        result.audio = listening_audio(plan.scenes, plan.methods, dry, rirs, firs, m0,
-                                       plan.fs, direction_key, per_scene)
+        result.audio = listening_audio(plan.scenes, plan.methods, inputs, per.methods)
         t0 = time.perf_counter()
         result.files = write_report(result, out_dir)
         timings["report_s"] = time.perf_counter() - t0
         timings["total_s"] = time.perf_counter() - t_start
     return result
-
-
-
-def _scene_curves(scene_des: dict) -> list:
-    """Per-scene designs' WNG and DI, averaged (in dB) over the scenes of each look."""
-    groups: dict = {}
-    for (_, m), d in scene_des.items():
-        groups.setdefault((direction_key(d.look), m), []).append(d)
-    out = []
-    for (lk, m), ds in groups.items():
-        out.append(pd.DataFrame({"freq_hz": ds[0].freqs_hz, "method": m,
-                                 "look_azimuth_deg": lk[0], "look_theta_deg": lk[1],
-                                 "wng_db": np.mean([d.wng_db for d in ds], axis=0),
-                                 "di_db": np.mean([d.di_db for d in ds], axis=0)}))
-    return out
-
-
-def _collect(rows, res, bar):
-    for idx, vals in res:
-        rows[idx].update(vals)
-    bar.update(len(res))

@@ -49,11 +49,12 @@ from sim.motion.steering import (
 from sim.room import SourceDirectivity
 from sim.scenario import derive_seed, load_scenario
 from sim.scene import build_head, build_room
-from sim.study.designs import TransferMemo, design_cached, polynomial_branches_cached
+from sim.evaluate.designs import TransferMemo, design_cached, polynomial_branches_cached
 from sim.study.motion_report import write_motion_report
-from sim.study.plan import column, dry_signals, run_plan
+from sim.evaluate.plan import column, dry_signals, run_plan
 from sim.study.scoring import TargetScorer
-from sim.study.workers import blas_threads, progress_bar
+from sim.blas import blas_threads
+from sim.evaluate.progress import progress_bar
 
 __all__ = ["MotionResult", "run_motion_study", "source_schedule"]
 

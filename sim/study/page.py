@@ -15,13 +15,15 @@ the smaller azimuth for the nearest, the larger for the farthest).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from sim.evaluate.keys import direction_key
+from sim.evaluate.scenes import Channel, EvalInputs, channel_response
 from sim.page import AudioScene, Figure, write_audio, write_page
-from sim.study.scoring import effective_response, render
+from sim.study.scoring import render
 from sim.study.tables import LABELS, channels
 
 __all__ = ["EXCERPT_S", "listening_audio", "listening_scenes", "write_study_page"]
@@ -51,9 +53,8 @@ def listening_scenes(scenes: Sequence) -> list:
     return list({s.index: s for s in picks}.values())
 
 
-def listening_audio(scenes: Sequence, methods: Sequence[str], dry: Mapping[str, np.ndarray],
-                    rirs: Mapping, firs: Mapping, ref_mic: int, fs: int,
-                    look_key, per_scene: Sequence[str] = ()) -> dict:
+def listening_audio(scenes: Sequence, methods: Sequence[str], inputs: EvalInputs,
+                    per_scene: Sequence[str] = ()) -> dict:
     """The excerpts of the chosen scenes.
 
     Parameters
@@ -61,18 +62,10 @@ def listening_audio(scenes: Sequence, methods: Sequence[str], dry: Mapping[str, 
     scenes : sequence of StudyScene
         The run's scenes (:func:`listening_scenes` picks from them).
     methods : sequence of str
-    dry : mapping
-        ``{source name: dry signal}`` as the engine mixes them.
-    rirs : mapping
-        ``{position key: (N, T)}``.
-    firs : mapping
-        ``{(look key, method): (N, L)}``, for the methods in ``per_scene``
-        ``{(scene index, method): (N, L)}``.
-    ref_mic : int
-        The frontmost microphone.
-    fs : int
-    look_key : callable
-        ``look_key(direction) -> key`` of ``firs`` (:func:`sim.study.plan.direction_key`).
+    inputs : EvalInputs
+        The run's RIRs, FIR filters (``(look key, method)``, for the methods in
+        ``per_scene`` ``(scene index, method)``), dry signals and reference microphone
+        (:mod:`sim.evaluate.scenes`).
     per_scene : sequence of str
         Methods designed per scene.
 
@@ -84,20 +77,20 @@ def listening_audio(scenes: Sequence, methods: Sequence[str], dry: Mapping[str, 
         ``{"fs": fs, "clean": target excerpt, "scenes": [(scene, {channel: excerpt})]}``.
     """
     chosen = listening_scenes(scenes)
-    n = min(int(round(EXCERPT_S * fs)), min(len(x) for x in dry.values()))
-    out = {"fs": int(fs), "scenes": []}
+    dry = inputs.dry
+    n = min(int(round(EXCERPT_S * inputs.fs)), min(len(x) for x in dry.values()))
+    out = {"fs": int(inputs.fs), "scenes": []}
     if chosen:
         out["clean"] = np.asarray(dry[chosen[0].target][:n], float)
     for s in chosen:
         sources = [(s.target, s.target_position), *s.interferers]
         tracks = {}
         for c in channels(methods):
+            ch = Channel(c, None if c == "input" else
+                         ((s.index if c in per_scene else direction_key(s.look)), c))
             y = np.zeros(n)
             for name, key in sources:
-                r = rirs[key]
-                key_ = (s.index if c in per_scene else look_key(s.look), c)
-                resp = r[ref_mic] if c == "input" else effective_response(r, firs[key_])
-                y += render(dry[name][:n], resp, n)
+                y += render(dry[name][:n], channel_response(inputs, ch, key), n)
             tracks[c] = y
         out["scenes"].append((s, tracks))
     return out

@@ -24,7 +24,7 @@ from scipy.signal import oaconvolve
 
 from sim.head.base import frontmost_mic
 from sim.metrics import FwSegSnrReference, SiSdrReference, pesq_wb, stoi
-from sim.study.plan import DEFAULT_METRICS, KNOWN_METRICS, column
+from sim.evaluate.plan import DEFAULT_METRICS, KNOWN_METRICS, column
 
 __all__ = ["effective_response", "render", "naive_output", "TargetScorer", "evaluate_scene"]
 

@@ -10,19 +10,17 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Iterable, Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sim.cache import Cache
 from sim.mix import apply_mic_gains, mismatch_gains
-from sim.radiation.spec import DirectivitySpec, make_directivity
+from sim.evaluate.keys import position_key, rir_key
+from sim.radiation.spec import make_directivity
 from sim.scenario import derive_seed
-from sim.study.designs import code_of
-from sim.study.plan import position_key
 
-__all__ = ["source_rirs", "room_description", "apply_mismatch"]
+__all__ = ["source_rirs", "apply_mismatch"]
 
 
 def source_rirs(room, positions: Iterable, *, cache: Cache | None = None,
@@ -46,15 +44,7 @@ def source_rirs(room, positions: Iterable, *, cache: Cache | None = None,
     for k in keys:
         params = None
         if room_params is not None and cache.enabled:
-            params = {"room": room_params, "position": list(k),
-                      "code": code_of("sim.room", "sim.scene")}
-            if isinstance(directivity, DirectivitySpec):
-                params["directivity"] = {**directivity.fingerprint(), "facing": "head"}
-                params["code"] = code_of("sim.room", "sim.scene", "sim.radiation")
-            elif directivity != "omni":
-                params["directivity"] = {"pattern": directivity, "facing": "head"}
-            if facing is not None and directivity != "omni":
-                params["directivity"]["facing"] = [float(x) for x in facing]
+            params = rir_key(room_params, k, directivity, facing)
             hit = cache.load("rir", params)
             if hit is not None:
                 cache.stats._count("rir", "hits")
@@ -75,22 +65,6 @@ def source_rirs(room, positions: Iterable, *, cache: Cache | None = None,
                 cache.store("rir", params, {"rir": r})
             out[k] = r
     return out
-
-
-def room_description(scenario, head) -> dict:
-    """Everything a scenario's RIRs depend on, for the cache key: the room and head
-    sections, the head's content fingerprint, fs, seed and the mesh file's bytes."""
-    import hashlib
-
-    desc = {"room": scenario.room, "head_cfg": scenario.head, "head": head,
-            "fs": int(scenario.fs), "seed": int(scenario.seed)}
-    mesh = getattr(scenario.room, "mesh", None)
-    if mesh:
-        try:
-            desc["mesh_sha256"] = hashlib.sha256(Path(mesh).read_bytes()).hexdigest()
-        except OSError:
-            desc["mesh_sha256"] = None
-    return desc
 
 
 def _compute_rirs(room, keys, directivity="omni", facing=None):

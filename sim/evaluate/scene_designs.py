@@ -5,7 +5,7 @@ when the scenario does not set those parameters:
 
 ``null_directions_deg`` (``lcmv``)
     The scene's interferer directions in the head frame, as the study knows the target
-    direction: ``[(interferer_azimuth_deg, theta_int_deg)]``.
+    direction (:attr:`sim.evaluate.plan.StudyScene.null_directions_deg`).
 ``noise_csd`` (``mvdr_oracle``, an upper bound)
     The true cross-spectra ``E[x x^H]`` (:func:`sim.perturb.cross_spectra`, frames of the
     FIR length) of what the microphones receive besides the target: the interferers'
@@ -30,7 +30,7 @@ from beamforming.registry import METHODS, design_weights
 from sim.perturb import cross_spectra
 from sim.scenario import derive_seed
 from sim.selfnoise import image_power, self_noise, std_from_powers
-from sim.study.designs import DesignResult, TransferMemo, design_measures
+from sim.evaluate.designs import DesignResult, TransferMemo, design_measures
 
 __all__ = ["scene_methods", "scene_noise_stds", "scene_noise", "design_scenes"]
 
@@ -80,7 +80,7 @@ def design_scenes(head, plan, methods, rirs, dry, n: int, transfer: TransferMemo
             params = dict(plan.method_params.get(m, {}))
             need = [p for p in METHODS[m].scene_params if p not in params]
             if "null_directions_deg" in need:
-                params["null_directions_deg"] = [(s.interferer_azimuth_deg, s.theta_int_deg)]
+                params["null_directions_deg"] = s.null_directions_deg
             if "noise_csd" in need:
                 if csd is None:
                     noise = None if noise_stds is None else scene_noise(

@@ -1,6 +1,6 @@
 """What a study run reads from its scenario: the scenes, the sources' dry signals,
-the beamformer methods and the metrics (:func:`study_plan`), and the keys and column
-names every other part of :mod:`sim.study` shares."""
+the beamformer methods and the metrics (:func:`study_plan`), and the column names
+every runner shares."""
 
 from __future__ import annotations
 
@@ -10,14 +10,14 @@ from typing import Any
 import numpy as np
 
 from sim.checks import check_memory
+from sim.evaluate.keys import position_key
 from sim.geometry import Directions
 from sim.mix import level
 from sim.scene import speech_seed
 from sim.speech import speech_signal
 
 __all__ = ["DEFAULT_METRICS", "KNOWN_METRICS", "StudyScene", "StudyPlan", "column",
-           "split_column",
-           "direction_key", "position_key", "study_plan", "run_plan", "dry_signals",
+           "split_column", "study_plan", "run_plan", "dry_signals",
            "check_study_memory", "sphere_grid_size"]
 
 #: Metrics computed unless the scenario asks otherwise.
@@ -43,16 +43,6 @@ def split_column(name: str) -> tuple[str | None, str | None]:
     return None, None
 
 
-def direction_key(d: Directions) -> tuple[float, float]:
-    """Hashable (azimuth_deg, theta_deg) of a single direction, rounded to 1e-6 deg."""
-    return (round(float(d.azimuth_deg[0]) % 360.0, 6), round(float(d.theta_deg[0]), 6))
-
-
-def position_key(p) -> tuple[float, float, float]:
-    """Hashable room position rounded to 1e-9 m."""
-    return tuple(round(float(v), 9) for v in np.asarray(p, float).ravel()[:3])
-
-
 @dataclass
 class StudyScene:
     """One scene of the study grid, in the form the engine needs."""
@@ -65,6 +55,15 @@ class StudyScene:
     target_position: tuple               # position key
     interferers: tuple                   # ((source name, position key), ...)
     look: Directions                     # target direction, head frame
+    #: every interferer's (azimuth_deg, theta_deg) in the head frame (LCMV nulls);
+    #: empty: the study grid's one interferer at (interferer_azimuth_deg, theta_int_deg)
+    interferer_directions_deg: tuple = ()
+
+    @property
+    def null_directions_deg(self) -> list:
+        """The interferers' head-frame directions (deg), nulls of a per-scene LCMV."""
+        return [tuple(d) for d in self.interferer_directions_deg] or [
+            (self.interferer_azimuth_deg, self.theta_int_deg)]
 
     @property
     def interferer_positions(self) -> tuple:

@@ -23,23 +23,13 @@ from beamforming.measures import diffuse_matrix, directivity_index, white_noise_
 from beamforming.polynomial import SteeringRange
 from beamforming.polynomial_methods import POLYNOMIAL_METHODS, design_of
 from beamforming.registry import design_weights, method_params
-from sim.cache import Cache, code_fingerprint, key_of
+from sim.cache import Cache, key_of
+from sim.evaluate.keys import design_key, direction_key, polynomial_key
 from sim.geometry import Directions
 from sim.scenario import DEFAULT_METHODS
-from sim.study.plan import direction_key
 
 __all__ = ["DesignResult", "TransferMemo", "design_cached", "design_beamformers",
-           "design_measures", "DESIGN_VERSION", "code_of", "polynomial_branches_cached"]
-
-#: Bump when design_cached changes what it computes (invalidates cached designs).
-DESIGN_VERSION = 4
-#: The modules a design's result depends on (their source enters the cache key).
-DESIGN_MODULES = ("beamforming.beamformer", "beamforming.registry", "beamforming.rlsfi",
-                  "beamforming.rlsfi_fast", "beamforming.rlsfi_cvxpy",
-                  "beamforming.desired", "beamforming.fir", "beamforming.measures",
-                  "beamforming.baselines", "beamforming.mvdr", "beamforming.polynomial",
-                  "beamforming.polynomial_solver", "beamforming.polynomial_methods")
-
+           "design_measures", "polynomial_branches_cached"]
 
 @dataclass(frozen=True, eq=False)
 class DesignResult:
@@ -80,17 +70,6 @@ class DesignResult:
     @property
     def look_deg(self) -> tuple[float, float]:
         return float(self.look.azimuth_deg[0]), float(self.look.theta_deg[0])
-
-
-_CODE_FP: dict[str, str] = {}
-
-
-def code_of(*mods: str) -> str:
-    """:func:`sim.cache.code_fingerprint` of modules, memoised per process."""
-    key = ",".join(mods)
-    if key not in _CODE_FP:
-        _CODE_FP[key] = code_fingerprint(*mods)
-    return _CODE_FP[key]
 
 
 class TransferMemo:
@@ -157,9 +136,7 @@ def design_cached(head, look: Directions, method: str, *, fs: float, length: int
     params = dict(params or {})
     method_params(method)                        # an unknown method fails here, clearly
     freqs = fir_freqs(length, fs)
-    key = {"head": head, "look": look, "method": method, "params": params, "fs": fs,
-           "length": length, "code": code_of(*DESIGN_MODULES),
-           "design_version": DESIGN_VERSION}
+    key = design_key(head, look, method, params, fs, length)
 
     def compute():
         weights = design_weights(method, head, freqs, look, transfer=transfer, **params)
@@ -190,8 +167,7 @@ def polynomial_branches_cached(head, method: str, *, fs: float, length: int = 10
     cache = cache if cache is not None else Cache()
     transfer = transfer if transfer is not None else TransferMemo(head)
     params = dict(params or {})
-    key = {"head": head, "method": method, "params": params, "fs": fs, "length": length,
-           "code": code_of(*DESIGN_MODULES), "design_version": DESIGN_VERSION}
+    key = polynomial_key(head, method, params, fs, length)
 
     def compute():
         d, _ = design_of(method, head, fir_freqs(length, fs), transfer, **params)

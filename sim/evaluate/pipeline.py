@@ -1,0 +1,67 @@
+"""The stages between a plan's RIRs and its scores, shared by the study and the batch:
+the per-scene designs and self-noise (:func:`per_scene_stage`), the inputs of the
+units (:func:`eval_inputs`) and the scoring itself (:func:`score_plan`)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from sim.evaluate.designs import TransferMemo
+from sim.evaluate.plan import StudyPlan
+from sim.evaluate.scene_designs import design_scenes, scene_methods, scene_noise_stds
+from sim.evaluate.scenes import (
+    EvalInputs,
+    evaluate,
+    firs_of,
+    mic_renders,
+    plan_units,
+    scene_sources,
+)
+from sim.head.base import frontmost_mic
+
+__all__ = ["PerScene", "eval_inputs", "per_scene_stage", "score_plan"]
+
+
+@dataclass
+class PerScene:
+    """What a plan makes for each scene: the methods designed per scene, their designs
+    ``{(scene index, method): DesignResult}`` and the self-noise standard deviation
+    per scene index (None without self-noise)."""
+
+    methods: list
+    designs: dict
+    noise_stds: dict | None
+
+
+def per_scene_stage(head, plan: StudyPlan, rirs: Mapping, dry: Mapping,
+                    memo: TransferMemo) -> PerScene:
+    """The plan's per-scene designs (oracle, LCMV towards the scene's interferers) and
+    its self-noise levels (:mod:`sim.evaluate.scene_designs`)."""
+    n = len(next(iter(dry.values())))
+    methods = scene_methods(plan.methods, plan.method_params)
+    noise_stds = scene_noise_stds(plan, dry, rirs, n)
+    designs = design_scenes(head, plan, methods, rirs, dry, n, memo, noise_stds)
+    return PerScene(methods, designs, noise_stds)
+
+
+def eval_inputs(head, plan: StudyPlan, rirs: Mapping, dry: Mapping, firs: Mapping,
+                per_scene: PerScene, asr_utterances: dict | None = None) -> EvalInputs:
+    """The units' shared inputs; ``firs``: ``{(look key, method): (N, L)}`` of the fixed
+    designs. The renders at the reference microphone are made here, once each."""
+    n = len(next(iter(dry.values())))
+    inputs = EvalInputs(rirs=dict(rirs), firs={**firs, **firs_of(per_scene.designs)},
+                        dry=dict(dry), n=n, fs=int(plan.fs), metrics=tuple(plan.metrics),
+                        ref_mic=frontmost_mic(head), n_mics=head.n_mics, seed=int(plan.seed),
+                        noise_stds=per_scene.noise_stds, asr_utterances=asr_utterances)
+    inputs.mic_renders = mic_renders(inputs, scene_sources(plan.scenes))
+    return inputs
+
+
+def score_plan(plan: StudyPlan, inputs: EvalInputs, per_scene: PerScene, executor,
+               bar=None) -> dict:
+    """``{scene index: {column: value}}`` of every scene of the plan, every channel."""
+    workers = executor.workers if not executor.distributed else 2 * executor.workers
+    units = plan_units(plan.scenes, plan.methods, per_scene.methods,
+                       workers=workers if executor.parallel else 1)
+    return evaluate(inputs, units, executor, bar)

@@ -1,0 +1,249 @@
+"""Scoring scenes: the one evaluation path of the study, the batch and the sweep.
+
+A scene is a target source and its interferers, each a (source name, position key)
+pair whose RIRs are known. A *channel* is where a signal is picked up: the reference
+(frontmost) microphone, or a design's FIR filters (a fixed design per look, or a
+design made for the scene alone). Everything is linear
+(:mod:`sim.study.scoring`): a source reaches a channel through one effective response,
+so a scene's signal at a channel is the sum of one render per source, plus the
+scene's sensor self-noise through the channel.
+
+One :class:`Unit` of work is one target through one channel for the scenes that share
+them: the target's render and its reference analysis once
+(:class:`sim.study.scoring.TargetScorer`), then per scene the interferers' renders, the
+self-noise and the metrics. Only distinct renders are computed: the renders at the
+reference microphone do not depend on the target, so :func:`mic_renders` makes each
+once per (source, position) for the whole run, where the target groups would redo
+them. :func:`plan_units` splits the groups into units of a few scenes each, so that
+the workers stay busy to the end.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim.asr import asr_score, direct_path_delay
+from sim.evaluate.keys import direction_key
+from sim.evaluate.plan import column
+from sim.evaluate.scene_designs import scene_noise
+from sim.selfnoise import noise_output
+from sim.study.asr import image_signal, score_columns
+from sim.study.scoring import TargetScorer, effective_response, render
+
+__all__ = ["Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit", "channel_response",
+           "evaluate", "firs_of", "mic_renders", "plan_units", "scene_sources", "score_unit"]
+
+#: Units per worker that :func:`plan_units` aims at at least (finer units: a better
+#: balance at the end of a run, for one more target render and analysis per split).
+UNITS_PER_WORKER = 16
+
+
+@dataclass(frozen=True)
+class Channel:
+    """Where a signal is picked up: ``prefix`` names its columns (``"input"`` or a
+    method); ``fir`` is the key of its FIR filters in :attr:`EvalInputs.firs`
+    (``None``: the reference microphone)."""
+
+    prefix: str
+    fir: tuple | None = None
+
+
+@dataclass(frozen=True)
+class SceneSources:
+    """The part of a scene a unit needs: its index and its interferers
+    ``((source name, position key), ...)``."""
+
+    index: int
+    interferers: tuple
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One target (name, position key) through one channel, for ``scenes``."""
+
+    channel: Channel
+    target: str
+    target_position: tuple
+    scenes: tuple
+
+    @property
+    def cost(self) -> int:
+        """Estimated work: a score counts two renders (fwSegSNR's STFTs and the band
+        analysis outweigh one overlap-add convolution); at the reference microphone
+        the renders are made once for the run (:func:`mic_renders`), not here."""
+        scores = len(self.scenes)
+        if self.channel.fir is None:
+            return 2 * scores
+        return 1 + sum(len(s.interferers) for s in self.scenes) + 2 * scores
+
+
+@dataclass
+class EvalInputs:
+    """What every unit of a run reads (shared with the workers, never modified there).
+
+    Attributes
+    ----------
+    rirs : dict
+        ``{position key: (N, T)}``, the mismatch folded in.
+    firs : dict
+        ``{fir key: (N, L)}``: ``(look key, method)`` and ``(scene index, method)``.
+    dry : dict
+        ``{source name: (n,)}`` levelled dry signals.
+    n, fs : int
+        Signal length (samples) and sampling rate (Hz).
+    metrics : tuple of str
+    ref_mic : int
+        The reference (frontmost) microphone.
+    n_mics, seed : int
+        For the self-noise (:func:`sim.evaluate.scene_designs.scene_noise`).
+    noise_stds : dict or None
+        Self-noise standard deviation per scene index (None: no self-noise).
+    asr_utterances : dict or None
+        ``{target name: utterances}`` when the metrics hold ``asr``.
+    mic_renders : dict
+        ``{(source name, position key): (n,)}`` renders at the reference microphone.
+    """
+
+    rirs: dict
+    firs: dict
+    dry: dict
+    n: int
+    fs: int
+    metrics: tuple
+    ref_mic: int
+    n_mics: int
+    seed: int
+    noise_stds: dict | None = None
+    asr_utterances: dict | None = None
+    mic_renders: dict = field(default_factory=dict)
+
+
+@dataclass
+class SceneScores:
+    """The columns one unit computed for one scene."""
+
+    index: int
+    values: dict
+
+
+def channel_response(inputs: EvalInputs, channel: Channel, position: tuple) -> np.ndarray:
+    """Response of a source position through a channel: a microphone's RIR or the
+    effective response through the channel's FIR filters."""
+    rir = inputs.rirs[position]
+    if channel.fir is None:
+        return rir[inputs.ref_mic]
+    return effective_response(rir, inputs.firs[channel.fir])
+
+
+def _source_render(inputs: EvalInputs, channel: Channel, name: str, position: tuple):
+    if channel.fir is None and (name, position) in inputs.mic_renders:
+        return inputs.mic_renders[(name, position)]
+    return render(inputs.dry[name], channel_response(inputs, channel, position), inputs.n)
+
+
+def mic_renders(inputs: EvalInputs, sources: Iterable[tuple]) -> dict:
+    """``{(name, position key): render at the reference microphone}`` of the distinct
+    ``sources`` (the same as every unit at that channel would render)."""
+    mic = Channel("input")
+    return {src: render(inputs.dry[src[0]], channel_response(inputs, mic, src[1]), inputs.n)
+            for src in dict.fromkeys(sources)}
+
+
+def _self_noise(inputs: EvalInputs, index: int, channel: Channel):
+    """The scene's self-noise through a channel (None without self-noise)."""
+    if inputs.noise_stds is None:
+        return None
+    v = scene_noise(inputs.n_mics, inputs.n, inputs.noise_stds[index], inputs.seed, index)
+    return v[inputs.ref_mic] if channel.fir is None else noise_output(v, inputs.firs[channel.fir])
+
+
+def score_unit(inputs: EvalInputs, unit: Unit) -> list[SceneScores]:
+    """Score every scene of ``unit`` (see the module docstring)."""
+    ch = unit.channel
+    y_t = _source_render(inputs, ch, unit.target, unit.target_position)
+    scorer = TargetScorer(y_t, inputs.fs, [m for m in inputs.metrics if m != "asr"])
+    asr = None
+    if "asr" in inputs.metrics:          # the target alone through this channel: a ceiling
+        utts = inputs.asr_utterances[unit.target]
+        delay = direct_path_delay(channel_response(inputs, ch, unit.target_position))
+        asr = score_columns(image_signal(ch.prefix),
+                            asr_score(y_t, inputs.fs, utts, delay=delay))
+    out = []
+    for scene in unit.scenes:
+        y = y_t.copy()
+        for name, position in scene.interferers:
+            y += _source_render(inputs, ch, name, position)
+        v = _self_noise(inputs, scene.index, ch)
+        if v is not None:
+            y += v
+        row = {column(ch.prefix, m): val for m, val in scorer.score(y).items()}
+        if asr is not None:
+            row.update(asr)
+            row.update(score_columns(ch.prefix, asr_score(y, inputs.fs, utts, delay=delay)))
+        out.append(SceneScores(scene.index, row))
+    return out
+
+
+def _chunks(scenes: tuple, size: int) -> list[tuple]:
+    return [scenes[k:k + size] for k in range(0, len(scenes), size)] or [()]
+
+
+def plan_units(scenes: Sequence, methods: Sequence[str], per_scene: Sequence[str], *,
+               workers: int = 1) -> list[Unit]:
+    """The units of a run, heaviest first.
+
+    ``scenes``: :class:`sim.evaluate.plan.StudyScene` s; ``methods``: every method of the
+    run, ``per_scene`` those designed for each scene (FIR key ``(scene index, method)``;
+    the others ``(look key, method)``). With several ``workers`` a target group is
+    split into units of fewer scenes, about :data:`UNITS_PER_WORKER` units per worker.
+    """
+    groups: dict = {}
+    for s in scenes:
+        groups.setdefault((s.target, s.target_position), []).append(s)
+    shared = [Channel("input")] + [m for m in methods if m not in per_scene]
+    n_shared = len(groups) * len(shared)
+    largest = max(len(g) for g in groups.values())
+    pieces = 1 if workers <= 1 else max(1, -(-UNITS_PER_WORKER * workers // max(n_shared, 1)))
+    size = max(1, -(-largest // pieces))
+    units = []
+    for (tname, tkey), group in groups.items():
+        srcs = tuple(SceneSources(s.index, s.interferers) for s in group)
+        look = direction_key(group[0].look)
+        for ch in shared:
+            ch = ch if isinstance(ch, Channel) else Channel(ch, (look, ch))
+            units += [Unit(ch, tname, tkey, part) for part in _chunks(srcs, size)]
+        for s, src in zip(group, srcs):
+            units += [Unit(Channel(m, (s.index, m)), tname, tkey, (src,)) for m in per_scene]
+    units.sort(key=lambda u: -u.cost)             # heaviest first: a balanced pool
+    return units
+
+
+def evaluate(inputs: EvalInputs, units: Sequence[Unit], executor, bar=None) -> dict:
+    """``{scene index: {column: value}}`` of every unit, run on ``executor``
+    (:class:`sim.evaluate.executor.Executor`); ``bar`` counts scene-channels."""
+    rows: dict = {}
+    for outcome in executor.map(score_unit, inputs, units):
+        if outcome.error is not None:
+            raise outcome.error
+        for sc in outcome.value:
+            rows.setdefault(sc.index, {}).update(sc.values)
+        if bar is not None:
+            bar.update(len(outcome.value))
+    return rows
+
+
+def scene_sources(scenes: Sequence) -> list[tuple]:
+    """Every (source name, position key) of ``scenes``, targets and interferers."""
+    out = []
+    for s in scenes:
+        out.append((s.target, s.target_position))
+        out += list(s.interferers)
+    return out
+
+
+def firs_of(designs: Mapping) -> dict:
+    """``{key: FIR (N, L)}`` of ``{key: DesignResult}``."""
+    return {k: d.fir for k, d in designs.items()}
