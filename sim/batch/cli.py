@@ -21,12 +21,13 @@ __all__ = ["main"]
 def _parser() -> argparse.ArgumentParser:
     ap = Parser(
         prog="python -m sim.batch",
-        description="Monte-Carlo batch of random scenes on Dask (see sim/batch/__init__.py).")
+        description="Monte-Carlo batch of random scenes, in local processes or on Dask "
+                    "(see sim/batch/__init__.py).")
     ap.add_argument("scenario", type=Path, help="scenario YAML with a 'montecarlo' section")
     ap.add_argument("--trials", type=int, default=None, help="number of trials (default: "
                     "montecarlo.trials)")
     ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, "
-                    "e.g. tcp://127.0.0.1:8786 (default: start a LocalCluster)")
+                    "e.g. tcp://127.0.0.1:8786 (default: local worker processes)")
     ap.add_argument("--workers", type=int, default=2, help="local worker processes, 1 thread "
                     "each (without --scheduler; default 2)")
     ap.add_argument("--out", type=Path, default=None, help="results directory (default "

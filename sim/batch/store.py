@@ -1,4 +1,5 @@
-"""The results store of a batch (client side only): one SQLite row per finished trial."""
+"""The durable results store of a batch or a robustness sweep (client side only): one
+SQLite row per finished trial (a sweep's unit: one level and draw)."""
 
 from __future__ import annotations
 
@@ -18,11 +19,15 @@ STORE_NAME = "results.sqlite"
 STORE_VERSION = 2
 
 
-def scenario_fingerprint(scenario) -> str:
-    """SHA-256 of the scenario minus ``montecarlo.trials`` (and the store version)."""
+def scenario_fingerprint(scenario, extra=None) -> str:
+    """SHA-256 of the scenario minus ``montecarlo.trials`` (and the store version), and of
+    ``extra`` (what else the stored rows depend on, e.g. a sweep's settings)."""
     d = scenario.model_dump(mode="json")
-    d.get("montecarlo", {}).pop("trials", None)
-    text = json.dumps({"store": STORE_VERSION, "scenario": d}, sort_keys=True)
+    (d.get("montecarlo") or {}).pop("trials", None)
+    doc = {"store": STORE_VERSION, "scenario": d}
+    if extra is not None:
+        doc["extra"] = extra
+    text = json.dumps(doc, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -112,14 +117,15 @@ class ResultStore:
         return pd.read_sql_query("SELECT * FROM designs", self.db)
 
 
-def open_store(out_dir, scenario, *, resume: bool) -> ResultStore:
-    """Open (or create) the store of ``out_dir`` for ``scenario``.
+def open_store(out_dir, scenario, *, resume: bool, extra=None) -> ResultStore:
+    """Open (or create) the store of ``out_dir`` for ``scenario`` (and ``extra``, see
+    :func:`scenario_fingerprint`).
 
     Raises ValueError when the store holds trials and ``resume`` is False, or when it
     was written for a different scenario.
     """
     store = ResultStore(Path(out_dir) / STORE_NAME)
-    fp = scenario_fingerprint(scenario)
+    fp = scenario_fingerprint(scenario, extra)
     old = store.meta("fingerprint")
     n = store.count()
     if old is not None and old != fp and n:

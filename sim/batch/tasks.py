@@ -1,146 +1,173 @@
-"""Worker-side tasks of a batch (top-level functions: picklable by reference).
+"""Worker-side tasks of a batch: one design, one trial (module-level functions, run by
+:class:`sim.evaluate.executor.Executor` as ``fn(work, item)``).
 
-A worker process keeps its heads, caches and transfer-matrix memos in ``_STATE``, so
-the head transfer matrix of a design grid is computed once per process.
+A trial is a one-scene plan (:func:`trial_plan`) scored by the study's own stages
+(:mod:`sim.evaluate.pipeline`): whatever the study scores, a trial scores too --
+sensor self-noise, microphone mismatch, per-scene methods (LCMV nulls on every
+interferer, the oracle), radiating sources. A worker process keeps its heads, caches
+and transfer-matrix memos (:class:`WorkerMemo`), so the head transfer matrix of a
+design grid is computed once per process.
 """
 
 from __future__ import annotations
 
-import os
 import time
 import warnings
-from typing import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from sim.batch.draws import look_of, mc_seed, trial_params, trial_scenario
 from sim.cache import Cache
+from sim.evaluate.designs import TransferMemo, design_cached
+from sim.evaluate.executor import Executor, worker_name
+from sim.evaluate.keys import direction_key, position_key, room_description
+from sim.evaluate.pipeline import eval_inputs, per_scene_stage, score_plan
+from sim.evaluate.plan import StudyPlan, StudyScene, column, dry_signals
+from sim.evaluate.rirs import apply_mismatch, source_rirs
 from sim.geometry import Directions
-from sim.mix import level
 from sim.scenario import derive_seed
 from sim.scene import build_head, build_room
-from sim.speech import speech_signal
-from sim.study import (
-    TransferMemo,
-    apply_mismatch,
-    design_cached,
-    evaluate_scene,
-    position_key,
-    source_rirs,
-)
 
-__all__ = ["design_task", "trial_task"]
-
-#: Per-process state of a worker: heads, caches, transfer-matrix memos.
-_STATE: dict = {}
+__all__ = ["BatchWork", "WorkerMemo", "design_task", "trial_plan", "trial_task"]
 
 
-def _cache(cache_dir):
+@dataclass(frozen=True)
+class BatchWork:
+    """What every task of a batch reads: the scenario, the cache directory, whether
+    RIRs are cached, and (for the trials) the FIR filters ``{(look_deg, method): (N, L)}``
+    of the fixed designs."""
 
-    key = ("cache", None if cache_dir is None else str(cache_dir))
-    if key not in _STATE:
-        _STATE[key] = Cache(cache_dir)
-    return _STATE[key]
-
-
-def _head(scenario):
-
-    key = ("head", scenario.head.model_dump_json(), int(scenario.fs))
-    if key not in _STATE:
-        _STATE[key] = build_head(scenario)
-    return _STATE[key]
+    scenario: object
+    cache_dir: str | None = None
+    cache_rirs: bool = True
+    firs: dict = field(default_factory=dict)
 
 
-def _transfer_memo(head):
+class WorkerMemo:
+    """A worker process's heads (with their transfer-matrix memos) and caches."""
 
-    key = ("G", id(head))
-    if key not in _STATE:
-        _STATE[key] = TransferMemo(head)
-    return _STATE[key]
+    heads: dict = {}
+    caches: dict = {}
+
+    @classmethod
+    def head(cls, scenario) -> tuple:
+        """``(head, TransferMemo)`` of the scenario's head section, built once
+        (:func:`sim.scene.build_head`)."""
+        key = (scenario.head.model_dump_json(), int(scenario.fs))
+        if key not in cls.heads:
+            head = build_head(scenario)
+            cls.heads[key] = (head, TransferMemo(head))
+        return cls.heads[key]
+
+    @classmethod
+    def cache(cls, cache_dir) -> Cache:
+        key = None if cache_dir is None else str(cache_dir)
+        if key not in cls.caches:
+            cls.caches[key] = Cache(cache_dir)
+        return cls.caches[key]
 
 
-def _where() -> str:
-    try:
-        from distributed import get_worker
-
-        return str(get_worker().name)
-    except Exception:  # noqa: BLE001 -- not on a worker
-        return f"pid{os.getpid()}"
-
-
-def design_task(scenario, look_deg: Sequence[float], method: str, cache_dir=None) -> dict:
-    """One design of beamformer ``method`` (from the cache when possible):
+def design_task(work: BatchWork, item: tuple) -> dict:
+    """One design ``item = (look_deg, method)`` (from the cache when possible):
     ``{"method", "look_deg", "fir", "recomputed", "seconds", "worker"}``."""
-
+    look_deg, method = item
     t0 = time.perf_counter()
-    head = _head(scenario)
-    cache = _cache(cache_dir)
+    scenario = work.scenario
+    head, memo = WorkerMemo.head(scenario)
+    cache = WorkerMemo.cache(work.cache_dir)
     bf = scenario.beamformer
     before = cache.stats.by_kind.get("design", {}).get("misses", 0)
     d = design_cached(
         head, Directions.from_degrees(float(look_deg[0]), float(look_deg[1])), method,
         fs=scenario.fs, length=bf.fir_length, params=bf.method_params()[method], cache=cache,
-        transfer=_transfer_memo(head))
+        transfer=memo)
     after = cache.stats.by_kind.get("design", {}).get("misses", 0)
     return {"look_deg": [float(look_deg[0]), float(look_deg[1])], "method": method,
             "fir": np.asarray(d.fir), "recomputed": bool(after > before),
-            "seconds": time.perf_counter() - t0, "worker": _where()}
+            "seconds": time.perf_counter() - t0, "worker": worker_name()}
 
 
-def trial_task(scenario, i: int, designs: dict, cache_dir=None, cache_rirs: bool = True) -> dict:
-    """Simulate and score trial ``i``; ``designs`` maps method -> :func:`design_task` result.
+def _source_key(src) -> tuple:
+    """The RIR key of a trial's source: its position, and its name where it radiates
+    with a pattern of its own (two sources never share such a RIR)."""
+    k = position_key(src.position_m)
+    return k if src.directivity == "omni" else (*k, src.name)
 
-    Returns ``{"trial", "params", "metrics", "info"}`` (plain JSON types except floats
-    that may be +-inf).
-    """
 
-    t0 = time.perf_counter()
-    p = trial_params(scenario, i)
-    tsc = trial_scenario(scenario, p)
-    head = _head(scenario)
-    cache = _cache(cache_dir) if cache_rirs else Cache(enabled=False)
-    room = build_room(tsc, head)
+def trial_plan(scenario, tsc, i: int) -> StudyPlan:
+    """Trial ``i`` as a one-scene plan: scene index ``i``, the trial scenario ``tsc``'s
+    sources, the trial's speech seeds, the scenario's methods, metrics, mismatch,
+    self-noise and seed (the self-noise of scene ``i`` is drawn from it)."""
     scene = tsc.scenes()[0]
-    positions = {s.name: np.asarray(s.position_m, float) for s in scene.sources}
-    room_params = {"room": tsc.room, "head_cfg": tsc.head, "head": head, "fs": tsc.fs,
-                   "seed": tsc.seed}
+    target, interferers = scene.targets[0], scene.interferers
+    seed = mc_seed(scenario)
+    first = interferers[0] if interferers else None
+    bf = scenario.beamformer
+    st = StudyScene(
+        index=int(i), theta_int_deg=float(first.theta_deg) if first else float("nan"),
+        target_azimuth_deg=float(target.azimuth_deg),
+        interferer_azimuth_deg=float(first.azimuth_deg) if first else float("nan"),
+        target=target.name, target_position=_source_key(target),
+        interferers=tuple((s.name, _source_key(s)) for s in interferers),
+        look=target.direction,
+        interferer_directions_deg=tuple((float(s.azimuth_deg), float(s.theta_deg))
+                                        for s in interferers))
+    return StudyPlan(
+        name=tsc.name, fs=int(tsc.fs), seed=int(scenario.seed), scenes=[st],
+        speech={s.name: s.speech for s in scene.sources},
+        speech_seeds={s.name: derive_seed(seed, "speech", int(i), s.name)
+                      for s in scene.sources},
+        levels_db={s.name: float(s.level_db) for s in scene.sources},
+        duration_s=float(scenario.montecarlo.duration_s), methods=bf.names,
+        method_params=bf.method_params(), fir_length=int(bf.fir_length),
+        metrics=tuple(scenario.metrics), mismatch=scenario.head.mismatch,
+        self_noise_snr_db=scenario.head.self_noise_snr_db)
+
+
+def trial_rirs(tsc, head, cache: Cache) -> tuple[dict, int]:
+    """``{RIR key: (N, T)}`` of the trial's sources (each with its drawn directivity)
+    and how many were computed rather than read from the cache."""
+    room = build_room(tsc, head)
+    room_params = room_description(tsc, head)
     misses0 = cache.stats.by_kind.get("rir", {}).get("misses", 0)
+    rirs = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        omni = [s for s in scene.sources if s.directivity == "omni"]
-        by_key = source_rirs(room, [positions[s.name] for s in omni], cache=cache,
-                             room_params=room_params)
-        rirs = {s.name: by_key[position_key(positions[s.name])] for s in omni}
-        for s in scene.sources:             # drawn directivity (montecarlo.directivity)
-            if s.directivity != "omni":
-                got = source_rirs(room, [positions[s.name]], cache=cache,
-                                  room_params=room_params, directivity=s.directivity,
-                                  facing=s.facing)
-                rirs[s.name] = got[position_key(positions[s.name])]
-    rir_misses = cache.stats.by_kind.get("rir", {}).get("misses", 0) - misses0
-    rirs = apply_mismatch(rirs, head.n_mics, scenario.head.mismatch, scenario.seed)
+        for s in tsc.scenes()[0].sources:
+            got = source_rirs(room, [s.position_m], cache=cache, room_params=room_params,
+                              directivity=s.directivity, facing=s.facing)
+            rirs[_source_key(s)] = got[position_key(s.position_m)]
+    return rirs, cache.stats.by_kind.get("rir", {}).get("misses", 0) - misses0
+
+
+def trial_task(work: BatchWork, i: int) -> dict:
+    """Simulate and score trial ``i``: ``{"trial", "params", "metrics", "info"}`` (plain
+    JSON types except floats that may be +-inf)."""
+    t0 = time.perf_counter()
+    scenario = work.scenario
+    p = trial_params(scenario, i)
+    tsc = trial_scenario(scenario, p)
+    head, memo = WorkerMemo.head(scenario)
+    cache = WorkerMemo.cache(work.cache_dir) if work.cache_rirs else Cache(enabled=False)
+    plan = trial_plan(scenario, tsc, i)
+    rirs, rir_misses = trial_rirs(tsc, head, cache)
+    rirs = apply_mismatch(rirs, head.n_mics, plan.mismatch, plan.seed)
     t1 = time.perf_counter()
-    mc = scenario.montecarlo
-    seed = mc_seed(scenario)
-    dry = {}
-    for s in scene.sources:
-        x = speech_signal(s.speech, tsc.fs, mc.duration_s,
-                          seed=derive_seed(seed, "speech", int(i), s.name))
-        dry[s.name] = level(x, s.level_db, s.name)
-    n = min(len(x) for x in dry.values())
-    dry = {k: v[:n] for k, v in dry.items()}
-    methods = scenario.beamformer.names
-    firs = {m: np.asarray(designs[m]["fir"]) for m in methods}
-    for m in methods:
-        got = tuple(designs[m]["look_deg"])
-        if not np.allclose(got, look_of(p)):
-            raise ValueError(f"trial {i}: {m} design for look {got} but the target is at "
-                             f"{look_of(p)}")
-    metrics = evaluate_scene(head, None, firs, positions, dry, tsc.fs, tuple(scenario.metrics),
-                             target="target", rirs=rirs, n_samples=n)
+    dry = dry_signals(plan)
+    per = per_scene_stage(head, plan, rirs, dry, memo)
+    lk = direction_key(plan.scenes[0].look)
+    firs = {}
+    for m in plan.methods:
+        if m not in per.methods:
+            firs[(lk, m)] = np.asarray(work.firs[(look_of(p), m)])
+    inputs = eval_inputs(head, plan, rirs, dry, firs, per)
+    got = score_plan(plan, inputs, per, Executor(workers=1))[int(i)]
+    metrics = {column(c, m): got[column(c, m)] for c in ("input", *plan.methods)
+               for m in plan.metrics}
     t2 = time.perf_counter()
-    info = {"worker": _where(), "elapsed_s": t2 - t0, "rir_s": t1 - t0, "score_s": t2 - t1,
-            "rir_misses": int(rir_misses), "n_samples": int(n),
+    info = {"worker": worker_name(), "elapsed_s": t2 - t0, "rir_s": t1 - t0,
+            "score_s": t2 - t1, "rir_misses": int(rir_misses), "n_samples": int(inputs.n),
             "finished_unix_s": time.time()}          # wall clock: when the worker finished
     return {"trial": int(i), "params": p, "metrics": {k: float(v) for k, v in metrics.items()},
             "info": info}

@@ -12,6 +12,7 @@ import numpy as np
 from sim.checks import check_memory
 from sim.evaluate.keys import position_key
 from sim.geometry import Directions
+from sim.metrics import METRICS
 from sim.mix import level
 from sim.scene import speech_seed
 from sim.speech import speech_signal
@@ -22,22 +23,25 @@ __all__ = ["DEFAULT_METRICS", "KNOWN_METRICS", "StudyScene", "StudyPlan", "colum
 
 #: Metrics computed unless the scenario asks otherwise.
 DEFAULT_METRICS = ("fwsegsnr", "si_sdr")
+#: The package's own metrics that :class:`sim.study.scoring.TargetScorer` computes
+#: against a reference analysed once; any other registered metric
+#: (:data:`sim.metrics.METRICS`, e.g. a plugin's) is its function called per signal.
 KNOWN_METRICS = ("fwsegsnr", "si_sdr", "pesq", "stoi", "asr")
-_METRIC_SUFFIX = {"fwsegsnr": "db", "si_sdr": "si_sdr_db", "pesq": "pesq", "stoi": "stoi"}
 
 
 def column(channel: str, metric: str) -> str:
-    """Column name of a channel's metric: ``input_db``, ``rlsfi_2d_si_sdr_db``, ...
+    """Column name of a channel's metric (:meth:`sim.metrics.Metric.column`):
+    ``input_db``, ``rlsfi_2d_si_sdr_db``, ...
 
     A channel is ``"input"`` (the frontmost microphone) or a beamformer method name.
     """
-    return f"{channel}_{_METRIC_SUFFIX[metric]}"
+    return METRICS[metric].column(channel)
 
 
 def split_column(name: str) -> tuple[str | None, str | None]:
     """The inverse of :func:`column`: ``"rlsfi_2d_si_sdr_db"`` -> ``("rlsfi_2d",
     "si_sdr_db")``; ``(None, None)`` for a name that is no metric column."""
-    for suffix in sorted(_METRIC_SUFFIX.values(), key=len, reverse=True):
+    for suffix in sorted((m.suffix for m in METRICS.values()), key=len, reverse=True):
         if name.endswith("_" + suffix) and len(name) > len(suffix) + 1:
             return name[:-len(suffix) - 1], suffix
     return None, None

@@ -57,9 +57,11 @@ def scene_noise_stds(plan, dry, rirs, n: int) -> dict[int, float] | None:
     return out
 
 
-def scene_noise(n_mics: int, n: int, std: float, seed: int, index: int) -> np.ndarray:
-    """The self-noise (N, n) of scene ``index`` (the same for every channel)."""
-    return self_noise(n_mics, n, std, derive_seed(seed, "self_noise", int(index)))
+def scene_noise(n_mics: int, n: int, std: float, seed: int, index: int,
+                tag: str = "self_noise") -> np.ndarray:
+    """The self-noise (N, n) of scene ``index`` (the same for every channel), drawn
+    from ``derive_seed(seed, tag, index)``."""
+    return self_noise(n_mics, n, std, derive_seed(seed, tag, int(index)))
 
 
 def _interference(s, dry, rirs, n, noise):

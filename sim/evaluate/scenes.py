@@ -10,7 +10,7 @@ scene's sensor self-noise through the channel.
 
 One :class:`Unit` of work is one target through one channel for the scenes that share
 them: the target's render and its reference analysis once
-(:class:`sim.study.scoring.TargetScorer`), then per scene the interferers' renders, the
+(:class:`sim.evaluate.scorer.MetricScorer`), then per scene the interferers' renders, the
 self-noise and the metrics. Only distinct renders are computed: the renders at the
 reference microphone do not depend on the target, so :func:`mic_renders` makes each
 once per (source, position) for the whole run, where the target groups would redo
@@ -29,9 +29,10 @@ from sim.asr import asr_score, direct_path_delay
 from sim.evaluate.keys import direction_key
 from sim.evaluate.plan import column
 from sim.evaluate.scene_designs import scene_noise
+from sim.evaluate.scorer import MetricScorer
 from sim.selfnoise import noise_output
 from sim.study.asr import image_signal, score_columns
-from sim.study.scoring import TargetScorer, effective_response, render
+from sim.study.scoring import effective_response, render
 
 __all__ = ["Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit", "channel_response",
            "evaluate", "firs_of", "mic_renders", "plan_units", "scene_sources", "score_unit"]
@@ -101,6 +102,8 @@ class EvalInputs:
         For the self-noise (:func:`sim.evaluate.scene_designs.scene_noise`).
     noise_stds : dict or None
         Self-noise standard deviation per scene index (None: no self-noise).
+    noise_tag : str
+        The self-noise of scene ``i`` is drawn from ``derive_seed(seed, noise_tag, i)``.
     asr_utterances : dict or None
         ``{target name: utterances}`` when the metrics hold ``asr``.
     mic_renders : dict
@@ -117,6 +120,7 @@ class EvalInputs:
     n_mics: int
     seed: int
     noise_stds: dict | None = None
+    noise_tag: str = "self_noise"
     asr_utterances: dict | None = None
     mic_renders: dict = field(default_factory=dict)
 
@@ -156,7 +160,8 @@ def _self_noise(inputs: EvalInputs, index: int, channel: Channel):
     """The scene's self-noise through a channel (None without self-noise)."""
     if inputs.noise_stds is None:
         return None
-    v = scene_noise(inputs.n_mics, inputs.n, inputs.noise_stds[index], inputs.seed, index)
+    v = scene_noise(inputs.n_mics, inputs.n, inputs.noise_stds[index], inputs.seed, index,
+                    inputs.noise_tag)
     return v[inputs.ref_mic] if channel.fir is None else noise_output(v, inputs.firs[channel.fir])
 
 
@@ -164,7 +169,7 @@ def score_unit(inputs: EvalInputs, unit: Unit) -> list[SceneScores]:
     """Score every scene of ``unit`` (see the module docstring)."""
     ch = unit.channel
     y_t = _source_render(inputs, ch, unit.target, unit.target_position)
-    scorer = TargetScorer(y_t, inputs.fs, [m for m in inputs.metrics if m != "asr"])
+    scorer = MetricScorer(y_t, inputs.fs, inputs.metrics)
     asr = None
     if "asr" in inputs.metrics:          # the target alone through this channel: a ceiling
         utts = inputs.asr_utterances[unit.target]

@@ -1,10 +1,11 @@
-"""``python -m sim.robustness SCENARIO --out DIR [--quick] [--workers N]``."""
+"""``python -m sim.robustness SCENARIO --out DIR [--quick] [--workers N] [--resume]``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
+from sim.batch.store import STORE_NAME
 from sim.checks import writable_dir
 from sim.cli import Interrupted, Parser, run_cli
 
@@ -14,15 +15,18 @@ __all__ = ["main"]
 def _parser() -> argparse.ArgumentParser:
     ap = Parser(prog="python -m sim.robustness",
                 description="WNG-bound sweep crossed with perturbation levels (the "
-                            "scenario's 'robustness' section), on Dask.")
+                            "scenario's 'robustness' section), in local processes or on Dask.")
     ap.add_argument("scenario", help="scenario YAML with 'study' and 'robustness' sections")
     ap.add_argument("--out", required=True, help="report directory (created; required)")
     ap.add_argument("--quick", action="store_true",
                     help="quick speech (speech.quick_duration_s); default: full duration")
     ap.add_argument("--workers", type=int, default=2,
-                    help="local Dask worker processes, 0 = in this process (default 2)")
+                    help="local worker processes, 0 = in this process (default 2)")
     ap.add_argument("--scheduler", default=None,
-                    help="address of a running Dask scheduler (default: a local cluster)")
+                    help="address of a running Dask scheduler (default: local processes)")
+    ap.add_argument("--resume", action="store_true",
+                    help="run only the units missing from OUT/results.sqlite (default: off; "
+                         "a store that holds units is refused without it)")
     ap.add_argument("--cache", default=None, help="cache directory for RIRs (default: "
                     "$HEADROOM_CACHE or ./.cache/headroom)")
     return ap
@@ -42,9 +46,10 @@ def _main(argv=None) -> int:
                          "(see scenarios/robustness.yaml)")
     try:
         run_robustness(sc, sc.robustness, out, quick=args.quick, workers=args.workers,
-                       scheduler=args.scheduler, cache_dir=args.cache)
+                       scheduler=args.scheduler, cache_dir=args.cache, resume=args.resume)
     except KeyboardInterrupt:
-        raise Interrupted("the RIRs finished so far are kept in the cache") from None
+        raise Interrupted(f"every finished unit is in {out / STORE_NAME}; rerun with "
+                          "--resume to run the rest") from None
     print(f"robustness report written to {out}/")
     return 0
 

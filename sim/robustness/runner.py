@@ -1,25 +1,46 @@
-"""Run the robustness sweep of a scenario on Dask (or in this process) and report it.
+"""Run the robustness sweep of a scenario on the one executor and report it.
 
 ``python -m sim.robustness scenarios/robustness.yaml --out DIR [--quick] [--workers 2]``
-submits one :func:`sim.robustness.tasks.level_task` per (perturbation level, draw) to a
-local Dask cluster (``--workers`` processes, one thread each) or to ``--scheduler``, and
-writes the report of :mod:`sim.robustness.report`.
+runs one :func:`sim.robustness.tasks.level_task` per (perturbation level, draw) on
+:class:`sim.evaluate.executor.Executor` (``--workers`` local processes, or
+``--scheduler``), commits each finished unit to the batch's durable store
+(:mod:`sim.batch.store`, ``DIR/results.sqlite``: a Ctrl-C keeps every finished unit,
+``--resume`` runs only the missing ones, never one twice) and writes the report of
+:mod:`sim.robustness.report`.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
 
-from sim.robustness.tasks import level_task
+from sim.batch.store import ResultStore, open_store
+from sim.evaluate.executor import Executor
+from sim.plugins import import_plugins
+from sim.robustness.tasks import SweepWork, sweep_unit
 
-__all__ = ["run_robustness"]
+__all__ = ["run_robustness", "sweep_units"]
+
+
+def sweep_units(cfg) -> list[tuple[int, int]]:
+    """``(level index, draw)`` of every unit; a level without any random perturbation
+    gives the same rows in every draw, so it has one."""
+    return [(li, k) for li, lv in enumerate(cfg.levels)
+            for k in range(cfg.draws if lv.random else 1)]
+
+
+def _open(out_dir, scenario, cfg, quick, resume) -> ResultStore:
+    extra = {"robustness": cfg.model_dump(mode="json"), "quick": bool(quick)}
+    return open_store(out_dir, scenario, resume=resume, extra=extra)
 
 
 def run_robustness(scenario, cfg, out_dir=None, *, quick: bool = True, workers: int = 2,
-                   scheduler: str | None = None, cache_dir=None, progress: bool = True):
+                   scheduler: str | None = None, cache_dir=None, progress: bool = True,
+                   resume: bool = False,
+                   on_stored: Callable[[int, list], None] | None = None) -> pd.DataFrame:
     """The sweep's rows as a DataFrame (see :func:`level_task`); report in ``out_dir``.
 
     Parameters
@@ -28,48 +49,50 @@ def run_robustness(scenario, cfg, out_dir=None, *, quick: bool = True, workers: 
         With a ``study`` grid (the scenes) and the swept methods.
     cfg : RobustnessConfig
     out_dir : path, optional
-        Write ``robustness.csv``, ``robustness_summary.csv``, ``robustness.md`` and the
-        figures there.
+        The store ``results.sqlite`` and the report (``robustness.csv``,
+        ``robustness_summary.csv``, ``robustness.md``, the figures); without it the
+        units are kept in memory only.
     quick : bool
         Quick speech (``speech.quick_duration_s``).
     workers : int
-        Local Dask worker processes; 0 runs every task in this process.
+        Local worker processes; 0 or 1 runs every unit in this process.
     scheduler : str, optional
-        Address of a running Dask scheduler instead of a local cluster.
+        Address of a running Dask scheduler instead of local processes.
+    resume : bool
+        Run only the units missing from the store of ``out_dir``.
+    on_stored : callable, optional
+        ``on_stored(unit id, rows)`` after a unit is committed (tests, monitoring).
     """
     t0 = time.perf_counter()
-    # a level without any random perturbation gives the same rows in every draw
-    units = [(li, k) for li, lv in enumerate(cfg.levels)
-             for k in range(cfg.draws if lv.random else 1)]
-    cache_dir = None if cache_dir is None else str(Path(cache_dir).resolve())
-    rows = []
-    if scheduler is None and int(workers) == 0:
-        for li, k in units:
-            rows += level_task(scenario, cfg, li, k, quick, cache_dir)
-            if progress:
-                print(f"  level {cfg.levels[li].name}, draw {k}: done", flush=True)
-    else:
-        from distributed import Client, LocalCluster, as_completed
-
-        cluster = None
-        if scheduler is None:
-            cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
-                                   processes=True, dashboard_address=None, host="127.0.0.1")
-        client = Client(cluster if cluster is not None else scheduler, timeout="30s")
-        try:
-            futs = {client.submit(level_task, scenario, cfg, li, k, quick, cache_dir,
-                                  pure=False): (li, k) for li, k in units}
-            for fut in as_completed(futs):
-                rows += fut.result()
-                li, k = futs[fut]
+    import_plugins(scenario.plugins)
+    units = sweep_units(cfg)
+    ex = Executor(workers, scheduler, plugins=scenario.plugins)   # a bad scheduler: seconds
+    store = None if out_dir is None else _open(out_dir, scenario, cfg, quick, resume)
+    done = {} if store is None else {r["trial"]: r["metrics"]["rows"] for r in store.rows()}
+    todo = [k for k in range(len(units)) if k not in done]
+    work = SweepWork(scenario, cfg, quick, None if cache_dir is None
+                     else str(Path(cache_dir).resolve()))
+    try:
+        with ex:
+            for out in ex.map(sweep_unit, work, [units[k] for k in todo]):
+                if out.error is not None:
+                    raise out.error
+                k = todo[out.index]
+                li, draw = units[k]
+                if store is not None:
+                    store.add({"trial": k, "params": {"level": cfg.levels[li].name,
+                                                      "draw": draw},
+                               "metrics": {"rows": out.value}, "info": {}})
+                done[k] = out.value
+                if on_stored is not None:
+                    on_stored(k, out.value)
                 if progress:
-                    print(f"  level {cfg.levels[li].name}, draw {k}: done", flush=True)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+                    print(f"  level {cfg.levels[li].name}, draw {draw}: done", flush=True)
+    finally:
+        if store is not None:
+            store.close()
     order = {lv.name: i for i, lv in enumerate(cfg.levels)}
-    df = pd.DataFrame.from_records(rows)
+    df = pd.DataFrame.from_records([r for k in sorted(done) for r in done[k]])
     df = df.sort_values(["level", "draw", "scene", "method", "wng_db"],
                         key=lambda c: c.map(order) if c.name == "level" else c,
                         kind="stable").reset_index(drop=True)

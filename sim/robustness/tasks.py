@@ -12,6 +12,7 @@ array's transfer functions, true target direction).
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,36 +21,54 @@ from beamforming.fir import fir_filters, fir_freqs
 from beamforming.measures import diffuse_matrix, directivity_index
 from beamforming.registry import design_weights
 from sim.cache import Cache
+from sim.evaluate.designs import TransferMemo
+from sim.evaluate.keys import room_description
+from sim.evaluate.plan import dry_signals, study_plan
+from sim.evaluate.rirs import source_rirs
+from sim.evaluate.scenes import (
+    Channel,
+    EvalInputs,
+    SceneSources,
+    Unit,
+    mic_renders,
+    scene_sources,
+    score_unit,
+)
 from sim.head.base import frontmost_mic
 from sim.mix import apply_mic_gains, mismatch_gains
 from sim.perturb import perturb_direction, perturb_mic_positions
 from sim.scenario import derive_seed
 from sim.scene import build_head, build_room
-from sim.selfnoise import noise_output, self_noise, self_noise_std
-from sim.study import (
-    TargetScorer,
-    TransferMemo,
-    dry_signals,
-    effective_response,
-    render,
-    room_description,
-    source_rirs,
-    study_plan,
-)
+from sim.selfnoise import self_noise_std
 from sim.study.tables import DI_BAND_HZ
 
-__all__ = ["level_task"]
-
-_STATE: dict = {}
+__all__ = ["SweepWork", "level_task", "sweep_unit"]
 
 
-def _nominal(scenario):
-    key = ("head", scenario.head.model_dump_json(), int(scenario.fs))
-    if key not in _STATE:
-        head = build_head(scenario)
-        _STATE.clear()                          # one scenario's head and memo per process
-        _STATE[key] = (head, TransferMemo(head))
-    return _STATE[key]
+@dataclass(frozen=True)
+class SweepWork:
+    """What every unit of a sweep reads: the scenario, the sweep, the speech length and
+    the RIR cache directory."""
+
+    scenario: object
+    cfg: object
+    quick: bool = True
+    cache_dir: str | None = None
+
+
+class _Nominal:
+    """A worker process's nominal head and its transfer-matrix memo (one scenario's)."""
+
+    key = None
+    value = None
+
+    @classmethod
+    def of(cls, scenario) -> tuple:
+        key = (scenario.head.model_dump_json(), int(scenario.fs))
+        if cls.key != key:
+            head = build_head(scenario)
+            cls.key, cls.value = key, (head, TransferMemo(head))
+        return cls.value
 
 
 def _di_band(w, head, freqs, look, d, C):
@@ -58,68 +77,84 @@ def _di_band(w, head, freqs, look, d, C):
         return float(np.mean(directivity_index(w, head, freqs, look, d=d, diffuse=C)))
 
 
-def level_task(scenario, cfg, level_index: int, draw: int, quick: bool = True,
-               cache_dir=None) -> list[dict]:
-    """Evaluate one (level, draw); returns one row per (scene, method, bound)."""
-    level = cfg.levels[level_index]
-    plan = study_plan(scenario, quick=quick)
-    head, memo = _nominal(scenario)
-    methods = list(cfg.methods or scenario.beamformer.names)
-    seed = derive_seed(scenario.seed, "robustness", level.name, int(draw))
-    L, fs = plan.fir_length, plan.fs
-    freqs = fir_freqs(L, fs)
-    band = (freqs >= DI_BAND_HZ[0]) & (freqs <= DI_BAND_HZ[1])
+def sweep_unit(work: SweepWork, unit: tuple) -> list[dict]:
+    """:func:`level_task` of ``unit = (level index, draw)`` (the executor's form)."""
+    return level_task(work.scenario, work.cfg, unit[0], unit[1], work.quick, work.cache_dir)
 
-    # -- the array the room sees ------------------------------------------------------------
+
+@dataclass
+class _Array:
+    """The array the room sees at one level and draw, and its scenes' inputs."""
+
+    true_head: object
+    gains: np.ndarray
+    inputs: EvalInputs
+
+
+def _perturbed_array(scenario, plan, level, seed, head, cache_dir) -> _Array:
     true_head = perturb_mic_positions(head, level.position_std_m, derive_seed(seed, "positions"))
     room = build_room(scenario, true_head)
     positions = [s.target_position for s in plan.scenes] + [
         p for s in plan.scenes for p in s.interferer_positions]
-    cache = Cache(cache_dir)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        rirs = source_rirs(room, positions, cache=cache,
+        rirs = source_rirs(room, positions, cache=Cache(cache_dir),
                            room_params=room_description(scenario, true_head),
                            directivity=plan.source_directivity)
     gains = mismatch_gains(head.n_mics, level.mismatch, derive_seed(seed, "mismatch"))
     if gains is not None:
         rirs = {k: apply_mic_gains(np.asarray(r, float), gains) for k, r in rirs.items()}
-    g = np.ones(head.n_mics) if gains is None else gains
+    dry = dry_signals(plan)
+    n = len(next(iter(dry.values())))
+    stds = None
+    if level.self_noise_snr_db is not None:
+        stds = {}
+        for s in plan.scenes:
+            srcs = {s.target: s.target_position, **dict(s.interferers)}
+            stds[s.index] = self_noise_std({k: dry[k] for k in srcs},
+                                           {k: rirs[p] for k, p in srcs.items()},
+                                           level.self_noise_snr_db, n)
+    inputs = EvalInputs(rirs=rirs, firs={}, dry=dry, n=n, fs=plan.fs, metrics=("fwsegsnr",),
+                        ref_mic=frontmost_mic(head), n_mics=head.n_mics, seed=seed,
+                        noise_stds=stds, noise_tag="noise")
+    inputs.mic_renders = mic_renders(inputs, scene_sources(plan.scenes))
+    return _Array(true_head, np.ones(head.n_mics) if gains is None else gains, inputs)
+
+
+def _fwsegsnr(inputs: EvalInputs, s, channel: Channel) -> float:
+    unit = Unit(channel, s.target, s.target_position, (SceneSources(s.index, s.interferers),))
+    return score_unit(inputs, unit)[0].values[f"{channel.prefix}_db"]
+
+
+def level_task(scenario, cfg, level_index: int, draw: int, quick: bool = True,
+               cache_dir=None) -> list[dict]:
+    """Evaluate one (level, draw); returns one row per (scene, method, bound)."""
+    level = cfg.levels[level_index]
+    plan = study_plan(scenario, quick=quick)
+    head, memo = _Nominal.of(scenario)
+    methods = list(cfg.methods or scenario.beamformer.names)
+    seed = derive_seed(scenario.seed, "robustness", level.name, int(draw))
+    L, fs = plan.fir_length, plan.fs
+    freqs = fir_freqs(L, fs)
+    band = (freqs >= DI_BAND_HZ[0]) & (freqs <= DI_BAND_HZ[1])
+    arr = _perturbed_array(scenario, plan, level, seed, head, cache_dir)
+    inputs, true_head, g = arr.inputs, arr.true_head, arr.gains
     grid = di_grid(head)
     C_nom = memo.diffuse(freqs, grid)[band]
     # f > 0: the analytic-signal phase rotation of apply_mic_gains multiplies by e^{jp}
     C_true = diffuse_matrix(true_head.transfer(freqs[band], grid) * g, grid)
-
-    dry = dry_signals(plan)
-    n = len(next(iter(dry.values())))
-    m0 = frontmost_mic(head)
     rows = []
     for s in plan.scenes:
-        srcs = {s.target: s.target_position, **dict(s.interferers)}
-        noise = None
-        if level.self_noise_snr_db is not None:
-            std = self_noise_std({k: dry[k] for k in srcs}, {k: rirs[p] for k, p in srcs.items()},
-                                 level.self_noise_snr_db, n)
-            noise = self_noise(head.n_mics, n, std, derive_seed(seed, "noise", s.index))
-
-        def score(resp, fir):
-            y_t = render(dry[s.target], resp(s.target_position), n)
-            y = y_t.copy()
-            for name, p in s.interferers:
-                y += render(dry[name], resp(p), n)
-            if noise is not None:
-                y += noise[m0] if fir is None else noise_output(noise, fir)
-            return TargetScorer(y_t, fs, ("fwsegsnr",)).score(y)["fwsegsnr"]
-
-        input_db = score(lambda p: rirs[p][m0], None)
+        input_db = _fwsegsnr(inputs, s, Channel("input"))
         look = perturb_direction(s.look, level.doa_error_deg, derive_seed(seed, "doa", s.index))
         d_nom = head.transfer(freqs[band], look)[:, 0]
         d_true = true_head.transfer(freqs[band], s.look)[:, 0] * g
         for m in methods:
             for wng in cfg.wng_db:
                 w = design_weights(m, head, freqs, look, transfer=memo, wng_db=wng)
-                fir = fir_filters(w, fs, L)
-                out_db = score(lambda p, fir=fir: effective_response(rirs[p], fir), fir)
+                inputs.firs[(s.index, m, wng)] = fir_filters(w, fs, L)
+                out_db = _fwsegsnr(inputs, s, Channel("output", (s.index, m, wng)))
+                del inputs.firs[(s.index, m, wng)]
                 rows.append({
                     "level": level.name, "draw": int(draw), "scene": int(s.index),
                     "theta_int_deg": s.theta_int_deg, "target_azimuth_deg": s.target_azimuth_deg,

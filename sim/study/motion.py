@@ -52,7 +52,7 @@ from sim.scene import build_head, build_room
 from sim.evaluate.designs import TransferMemo, design_cached, polynomial_branches_cached
 from sim.study.motion_report import write_motion_report
 from sim.evaluate.plan import column, dry_signals, run_plan
-from sim.study.scoring import TargetScorer
+from sim.evaluate.scorer import MetricScorer
 from sim.blas import blas_threads
 from sim.evaluate.progress import progress_bar
 
@@ -191,7 +191,7 @@ def run_motion_study(scenario, quick: bool = False, out_dir=None, progress: bool
     per_frame = {}
 
     def score(prefix, steer, ref, outs, group, recs, frec):
-        scorer = TargetScorer(ref, fs, plan.metrics)
+        scorer = MetricScorer(ref, fs, plan.metrics)
         fwref = FwSegSnrReference(ref, fs)
         for s, y in zip(group, outs):
             vals = scorer.score(y)
