@@ -73,3 +73,37 @@ def test_cli_errors_are_one_line_exit_2(tmp_path, capsys):
     assert main([str(ROOT / "scenarios" / "two_speaker.yaml"), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and "cannot read scenario file" in err[0] and "'robustness'" in err[1]
+
+
+def test_interrupted_sweep_resumes_every_unit_exactly_once(small, tmp_path):
+    """Ctrl-C after the first committed unit keeps it in the store; --resume runs only
+    the other one; every unit is stored once and the rows equal an uninterrupted run."""
+    import sqlite3
+
+    from sim.batch.store import STORE_NAME
+
+    sc, cfg = small
+    seen = []
+
+    def interrupt(unit, rows):
+        seen.append(unit)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_robustness(sc, cfg, tmp_path, workers=0, progress=False, on_stored=interrupt)
+    assert seen == [0]
+    with pytest.raises(ValueError, match="--resume"):       # a store with units: refused
+        run_robustness(sc, cfg, tmp_path, workers=0, progress=False)
+    ran = []
+    df = run_robustness(sc, cfg, tmp_path, workers=0, progress=False, resume=True,
+                        on_stored=lambda unit, rows: ran.append(unit))
+    assert ran == [1]
+    con = sqlite3.connect(tmp_path / STORE_NAME)
+    total, distinct = con.execute("SELECT COUNT(*), COUNT(DISTINCT trial) FROM trials").fetchone()
+    con.close()
+    assert total == distinct == 2
+    pd.testing.assert_frame_equal(df, run_robustness(sc, cfg, None, workers=0, progress=False))
+    # a different sweep into the same store is refused, not mixed in
+    other = cfg.model_copy(update={"wng_db": [-10.0]})
+    with pytest.raises(ValueError, match="different scenario"):
+        run_robustness(sc, other, tmp_path, workers=0, progress=False, resume=True)
