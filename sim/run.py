@@ -3,7 +3,7 @@
 Usage::
 
     python -m sim.run SCENARIO [--out DIR] [--quick] [--no-progress] [--cache DIR]
-                               [--workers N]
+                               [--workers N] [--scheduler tcp://HOST:PORT]
 
 * ``SCENARIO``: a YAML scenario with a ``study`` section (e.g.
   ``scenarios/two_speaker.yaml``). A bad scenario is reported as one clear message
@@ -16,6 +16,8 @@ Usage::
 * ``--cache``: cache directory for designs and RIRs (default ``$HEADROOM_CACHE`` or
   ``./.cache/headroom``; ``off`` disables it); ``--cache-size`` its bound (default
   ``$HEADROOM_CACHE_SIZE`` or 2G, least recently used entries deleted beyond it).
+* ``--workers``: local worker processes of the evaluation; ``--scheduler``: run it on
+  a Dask cluster instead (:class:`sim.evaluate.executor.Executor`).
 
 At the end a one-screen summary: the two fwSegSNR tables, the study's claims tested on
 the data, the files written and the wall time. A scenario with a ``motion`` section
@@ -58,7 +60,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--cache-size", default=None, metavar="SIZE",
                    help="size bound of the cache, e.g. 500M or 2G; least recently used "
                    "entries are deleted beyond it (default: $HEADROOM_CACHE_SIZE or 2G)")
-    p.add_argument("--workers", type=int, default=None, help="worker processes (default 2)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes "
+                   "(default 2; 1 runs in this process)")
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, "
+                   "e.g. tcp://127.0.0.1:8786, for the evaluation (default: local processes)")
     return p
 
 
@@ -144,6 +149,9 @@ def _main(argv=None) -> int:
     kept = f" in the cache {cache.directory}" if cache.enabled else ""
     try:
         if scenario.motion is not None:
+            if args.scheduler is not None:
+                raise ValueError("--scheduler: the moving-head study runs in this process; "
+                                 "leave --scheduler out")
             result = run_motion_study(scenario, quick=args.quick, out_dir=out,
                                       progress=not args.no_progress, cache=cache)
             print(summary_markdown(result))
@@ -151,7 +159,8 @@ def _main(argv=None) -> int:
             print(f"Wall time {time.perf_counter() - t0:.1f} s")
             return 0
         result = run_study(scenario, quick=args.quick, out_dir=out,
-                           progress=not args.no_progress, cache=cache, workers=args.workers)
+                           progress=not args.no_progress, cache=cache, workers=args.workers,
+                           scheduler=args.scheduler)
     except KeyboardInterrupt:
         raise Interrupted(f"the designs and RIRs finished so far are kept{kept}; the same "
                           "command resumes from them") from None

@@ -76,11 +76,25 @@ def test_self_noise_in_the_study_engine(tmp_path):
     assert np.all(loss.das_db < loss.rlsfi_2d_db)
 
 
-def test_batch_refuses_per_scene_designs(tmp_path):
+def test_batch_designs_per_scene_methods_for_each_trial(tmp_path):
+    """The batch scores what the study scores: the oracle is designed for each trial
+    from the trial's own interference (its 1..3 interferers, drawn)."""
     from sim.batch import run_batch
 
     sc = load_scenario(ROOT / "scenarios" / "montecarlo.yaml")
-    sc = sc.model_copy(update={"beamformer": sc.beamformer.model_copy(
-        update={"methods": [{"rlsfi_2d": {}}, {"mvdr_oracle": {}}]})})
-    with pytest.raises(ValueError, match="mvdr_oracle would be designed per scene"):
-        run_batch(sc, tmp_path / "out", trials=1, workers=0, progress=False)
+    sc = sc.model_copy(update={
+        "room": sc.room.model_copy(update={"mode": "ism", "max_order": 1}),
+        "montecarlo": sc.montecarlo.model_copy(update={"duration_s": 2.0}),
+        "beamformer": sc.beamformer.model_copy(update={
+            "methods": [{"das": {}}, {"mvdr_oracle": {}}], "fir_length": 256})})
+    res = run_batch(sc, tmp_path / "out", trials=3, workers=0, progress=False,
+                    cache_dir=tmp_path / "cache", write_report=False)
+    assert not res.failed and sorted(res.ran) == [0, 1, 2]
+    t = res.table
+    assert res.designs["distinct"] == len({tuple(x) for x in
+                                           t[["target_azimuth_deg", "target_theta_deg"]].values})
+    # the oracle knows each trial's interference (measured: 11.1..14.0 dB fwSegSNR over
+    # the input, 9.4..11.5 dB over delay-and-sum, which gains 1.2..4.6 dB)
+    cols = t[["input_db", "das_db", "mvdr_oracle_db"]]
+    assert (t.mvdr_oracle_db - t.input_db > 9.0).all(), cols
+    assert (t.mvdr_oracle_db - t.das_db > 8.0).all(), cols

@@ -33,8 +33,13 @@ import numpy as np
 import pandas as pd
 from scipy.signal import oaconvolve
 
-from beamforming.registry import method_params
+from beamforming.registry import METHODS, method_params
+from sim.blas import blas_threads
 from sim.cache import Cache
+from sim.evaluate.designs import TransferMemo, design_cached, polynomial_branches_cached
+from sim.evaluate.plan import column, dry_signals, run_plan
+from sim.evaluate.progress import progress_bar
+from sim.evaluate.scorer import MetricScorer
 from sim.geometry import Directions
 from sim.head.base import frontmost_mic
 from sim.metrics import FwSegSnrReference, fwsegsnr_params
@@ -46,15 +51,11 @@ from sim.motion.steering import (
     polynomial_coords,
     steering_looks,
 )
+from sim.plugins import import_plugins
 from sim.room import SourceDirectivity
 from sim.scenario import derive_seed, load_scenario
 from sim.scene import build_head, build_room
-from sim.evaluate.designs import TransferMemo, design_cached, polynomial_branches_cached
 from sim.study.motion_report import write_motion_report
-from sim.evaluate.plan import column, dry_signals, run_plan
-from sim.evaluate.scorer import MetricScorer
-from sim.blas import blas_threads
-from sim.evaluate.progress import progress_bar
 
 __all__ = ["MotionResult", "run_motion_study", "source_schedule"]
 
@@ -86,9 +87,11 @@ def source_schedule(scenario, name, position, n, head_position):
 
 
 def _plane(method: str):
-    p = method_params(method)
-    if "plane_theta_deg" in p:
-        return "ring", float(p["plane_theta_deg"])
+    """Where a method's designs live (its registered ``plane``): ``("ring", theta_deg)``
+    for a horizontal design (at its ``plane_theta_deg``, default 90), else
+    ``("sphere", 90.0)``."""
+    if METHODS[method].plane == "horizontal":
+        return "ring", float(method_params(method).get("plane_theta_deg", 90.0))
     return "sphere", 90.0
 
 
@@ -123,6 +126,174 @@ def _plane_table(per_frame, plane_off, plan, steering, fw, fs) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+@dataclass
+class MovingImages:
+    """The N-channel image of every distinct (source name, position key): moving along
+    its pose schedule, and with everything still (the reference of the motion's cost)."""
+
+    moving: dict
+    still: dict
+    schedules: dict
+
+
+def moving_images(scenario, plan, head, room, dry: dict, n: int,
+                  progress: bool) -> MovingImages:
+    """:class:`MovingImages` of the plan's sources (the mismatch applied)."""
+    mo = scenario.motion
+    hp = np.asarray(room.head_position)
+    rend = MovingRenderer(room)
+    gains = mismatch_gains(head.n_mics, plan.mismatch, derive_seed(plan.seed, "mix"))
+    wanted = dict.fromkeys(src for s in plan.scenes
+                           for src in [(s.target, s.target_position), *s.interferers])
+    out = MovingImages({}, {}, {})
+    bar = progress_bar(len(wanted), progress, f"{plan.name}: moving images", unit="source")
+    with blas_threads(1):
+        for name, key in wanted:
+            sch = source_schedule(scenario, name, key, n, hp)
+            face = "path" if name in mo.sources and mo.sources[name].facing == "path" else None
+            img = rend.image(dry[name], sch, name, n_out=n, pattern=plan.source_directivity,
+                             facing=face)
+            out.moving[(name, key)] = img if gains is None else apply_mic_gains(img, gains)
+            out.schedules[(name, key)] = sch
+            bar.update(1)
+    bar.close()
+    for name, key in wanted:
+        h = room.rir(key, **({} if plan.source_directivity == "omni" else {
+            "directivity": SourceDirectivity.towards(plan.source_directivity, key, hp)}))
+        img = oaconvolve(h, dry[name][None, :], axes=1)[:, :n]
+        out.still[(name, key)] = img if gains is None else apply_mic_gains(img, gains)
+    return out
+
+
+@dataclass
+class MotionScores:
+    """Scores per (scene index, steering) (``recs``), the framewise fwSegSNR in time
+    bins (``frames``), per (scene, steering, channel) (``per_frame``), and the target's
+    angle out of the head's plane over time per scene (``plane_off``)."""
+
+    recs: dict
+    frames: list = field(default_factory=list)
+    per_frame: dict = field(default_factory=dict)
+    plane_off: dict = field(default_factory=dict)
+
+    def add(self, prefix, steer, ref, outs, group, plan, frame_s: float) -> None:
+        """Score the outputs ``outs`` of the scenes ``group`` against ``ref``."""
+        fs = plan.fs
+        fw = fwsegsnr_params(fs)
+        scorer = MetricScorer(ref, fs, plan.metrics)
+        fwref = FwSegSnrReference(ref, fs)
+        for s, y in zip(group, outs):
+            vals = scorer.score(y)
+            self.recs[(s.index, steer)].update({column(prefix, m): v for m, v in vals.items()})
+            fv = fwref.score_frames(y)
+            self.per_frame[(s.index, steer, prefix)] = fv
+            t = (np.arange(fv.size) * fw["skiprate"] + fw["winlength"] / 2) / fs
+            b = np.floor(t / frame_s).astype(int)
+            means = np.bincount(b, weights=fv) / np.maximum(np.bincount(b), 1)
+            for j in np.unique(b):
+                self.frames.append({"scene": s.index, "steering": steer, "channel": prefix,
+                                    "time_s": (j + 0.5) * frame_s, "fwsegsnr_db": means[j]})
+
+
+@dataclass
+class _Steering:
+    """What steering a method needs: the head, its memo, the plan, the cache."""
+
+    head: object
+    memo: TransferMemo
+    plan: object
+    cache: Cache
+    bank_step_deg: float
+    n: int
+
+
+def _steered(st: _Steering, m: str, steer: str, sch, dirs):
+    """The beamformer of method ``m`` under steering ``steer`` along the target's
+    head-frame directions ``dirs`` (times ``sch.times_s``): a callable on images."""
+    plan, fs, n = st.plan, st.plan.fs, st.n
+    plane, ring_theta = _plane(m)
+    if steer == "polynomial":
+        pb = polynomial_branches_cached(
+            st.head, m, fs=fs, length=plan.fir_length, params=plan.method_params.get(m),
+            cache=st.cache, transfer=st.memo)
+        return PolynomialSteered(pb["branches"], pb["exponents"], polynomial_coords(
+            dirs, sch.times_s, pb["steering"], fs, n, plane), n)
+    looks, idx = steering_looks(
+        dirs if steer != "static" else dirs[:1], "fixed" if steer == "static" else steer,
+        plane, st.bank_step_deg, ring_theta)
+    firs = [design_cached(st.head, Directions.from_degrees(*lk), m, fs=fs,
+                          length=plan.fir_length, params=plan.method_params.get(m),
+                          cache=st.cache, transfer=st.memo).fir for lk in looks]
+    return SteeredBeamformer(firs, idx, sch.hop if steer != "static" else n, n)
+
+
+def steered_scores(scenario, plan, head, images: MovingImages, n: int, cache: Cache,
+                   progress: bool) -> MotionScores:
+    """Every scene through the input microphone and every (method, steering)."""
+    mo = scenario.motion
+    m0 = frontmost_mic(head)
+    st = _Steering(head, TransferMemo(head), plan, cache, mo.bank_step_deg, n)
+    groups: dict = {}
+    for s in plan.scenes:
+        groups.setdefault((s.target, s.target_position), []).append(s)
+    modes = ["static"] + list(mo.steering)
+    out = MotionScores({(s.index, m): {} for s in plan.scenes for m in modes})
+    bar = progress_bar(len(plan.scenes) * len(mo.steering), progress,
+                       f"{plan.name}: scenes x steering", unit="scene")
+    with blas_threads(1):
+        for (tname, tkey), group in groups.items():
+            sch = images.schedules[(tname, tkey)]
+            dirs, _ = sch.directions(tname)
+            for steer in modes:
+                imgs = images.still if steer == "static" else images.moving
+                timg = imgs[(tname, tkey)]
+                iimgs = [sum(imgs[src] for src in s.interferers) for s in group]
+                out.add("input", steer, timg[m0], [timg[m0] + x[m0] for x in iimgs], group,
+                        plan, mo.frame_s)
+                for m in plan.methods:
+                    sb = _steered(st, m, steer, sch, dirs)
+                    ref = sb(timg)
+                    out.add(m, steer, ref, [ref + sb(x) for x in iimgs], group, plan,
+                            mo.frame_s)
+            for s in group:
+                out.plane_off[s.index] = (sch.times_s, np.abs(dirs.theta_deg - 90.0))
+            bar.update(len(group) * len(mo.steering))
+    bar.close()
+    return out
+
+
+def _scene_rows(plan, modes, recs) -> pd.DataFrame:
+    rows = []
+    for s in plan.scenes:
+        for steer in modes:
+            r = {"theta_int_deg": s.theta_int_deg, "target_azimuth_deg": s.target_azimuth_deg,
+                 "interferer_azimuth_deg": s.interferer_azimuth_deg, "steering": steer}
+            r.update(recs[(s.index, steer)])
+            rows.append(r)
+    df = pd.DataFrame.from_records(rows)
+    chans = ["input"] + list(plan.methods)
+    order = ["theta_int_deg", "target_azimuth_deg", "interferer_azimuth_deg", "steering"]
+    df = df[order + [column(c, m) for m in plan.metrics for c in chans]]
+    df = df.sort_values(order, ascending=[False, True, True, True], kind="stable")
+    return df.reset_index(drop=True)
+
+
+def _pose_track(plan, schedules) -> pd.DataFrame:
+    """The pose track of the first scene: head angles and every source's head-frame
+    direction, on the times of its finest schedule."""
+    s0 = plan.scenes[0]
+    tracks = [schedules[k].track() for k in
+              [(s0.target, s0.target_position)] + list(s0.interferers)]
+    base = max(tracks, key=len)["time_s"].to_numpy()
+    track = pd.DataFrame({"time_s": base})
+    for tr in tracks:
+        for c in tr.columns:
+            if c not in track and (c.startswith("head_") or c.endswith(
+                    ("_azimuth_deg", "_theta_deg"))):
+                track[c] = np.interp(base, tr["time_s"], tr[c])
+    return track
+
+
 def run_motion_study(scenario, quick: bool = False, out_dir=None, progress: bool = True,
                      cache=None, *, duration_s: float | None = None,
                      scene_filter=None) -> MotionResult:
@@ -135,151 +306,35 @@ def run_motion_study(scenario, quick: bool = False, out_dir=None, progress: bool
     if scenario.motion is None:
         raise ValueError(f"scenario {scenario.name!r} has no 'motion' section; use "
                          "sim.study.run_study for static scenes")
+    import_plugins(scenario.plugins)
     if not isinstance(cache, Cache):
         cache = Cache(cache)
     mo = scenario.motion
     plan = run_plan(scenario, quick, duration_s, scene_filter)
     head = build_head(scenario)
     room = build_room(scenario, head)
-    hp = np.asarray(room.head_position)
     dry = dry_signals(plan)
     n = len(next(iter(dry.values())))
-    fs = plan.fs
-
-    # -- moving images, one per distinct (source, position) -------------------------
     t0 = time.perf_counter()
-    rend = MovingRenderer(room)
-    gains = mismatch_gains(head.n_mics, plan.mismatch, derive_seed(plan.seed, "mix"))
-    wanted = {}
-    for s in plan.scenes:
-        wanted[(s.target, s.target_position)] = None
-        for iname, ikey in s.interferers:
-            wanted[(iname, ikey)] = None
-    images, schedules = {}, {}
-    bar = progress_bar(len(wanted), progress, f"{plan.name}: moving images", unit="source")
-    with blas_threads(1):
-        for name, key in wanted:
-            sch = source_schedule(scenario, name, key, n, hp)
-            face = "path" if name in mo.sources and mo.sources[name].facing == "path" else None
-            img = rend.image(dry[name], sch, name, n_out=n, pattern=plan.source_directivity,
-                             facing=face)
-            images[(name, key)] = img if gains is None else apply_mic_gains(img, gains)
-            schedules[(name, key)] = sch
-            bar.update(1)
-    bar.close()
-    # the same scenes with the head still: the reference of the motion's cost
-    static = {}
-    for name, key in wanted:
-        h = room.rir(key, **({} if plan.source_directivity == "omni" else {
-            "directivity": SourceDirectivity.towards(plan.source_directivity, key, hp)}))
-        img = oaconvolve(h, dry[name][None, :], axes=1)[:, :n]
-        static[(name, key)] = img if gains is None else apply_mic_gains(img, gains)
+    images = moving_images(scenario, plan, head, room, dry, n, progress)
     timings["images_s"] = time.perf_counter() - t0
-
-    # -- steered beamformers and scores ----------------------------------------------
     t0 = time.perf_counter()
-    m0 = frontmost_mic(head)
-    memo = TransferMemo(head)
-    fw = fwsegsnr_params(fs)
-    rows, frames = [], []
-    groups: dict = {}
-    for s in plan.scenes:
-        groups.setdefault((s.target, s.target_position), []).append(s)
-    bar = progress_bar(len(plan.scenes) * len(mo.steering), progress,
-                       f"{plan.name}: scenes x steering", unit="scene")
-
-    per_frame = {}
-
-    def score(prefix, steer, ref, outs, group, recs, frec):
-        scorer = MetricScorer(ref, fs, plan.metrics)
-        fwref = FwSegSnrReference(ref, fs)
-        for s, y in zip(group, outs):
-            vals = scorer.score(y)
-            recs[(s.index, steer)].update({column(prefix, m): v for m, v in vals.items()})
-            fv = fwref.score_frames(y)
-            per_frame[(s.index, steer, prefix)] = fv
-            t = (np.arange(fv.size) * fw["skiprate"] + fw["winlength"] / 2) / fs
-            b = np.floor(t / mo.frame_s).astype(int)
-            means = np.bincount(b, weights=fv) / np.maximum(np.bincount(b), 1)
-            for j in np.unique(b):
-                frec.append({"scene": s.index, "steering": steer, "channel": prefix,
-                             "time_s": (j + 0.5) * mo.frame_s, "fwsegsnr_db": means[j]})
-
-    modes = ["static"] + list(mo.steering)
-    recs = {(s.index, st): {} for s in plan.scenes for st in modes}
-    plane_off = {}
-    with blas_threads(1):
-        for (tname, tkey), group in groups.items():
-            sch = schedules[(tname, tkey)]
-            dirs, _ = sch.directions(tname)
-            t_pose = sch.times_s
-            for steer in modes:
-                imgs = static if steer == "static" else images
-                timg = imgs[(tname, tkey)]
-                iimgs = [sum(imgs[(iname, ikey)] for iname, ikey in s.interferers)
-                         for s in group]
-                score("input", steer, timg[m0], [timg[m0] + x[m0] for x in iimgs], group,
-                      recs, frames)
-                for m in plan.methods:
-                    plane, ring_theta = _plane(m)
-                    if steer == "polynomial":
-                        pb = polynomial_branches_cached(
-                            head, m, fs=fs, length=plan.fir_length,
-                            params=plan.method_params.get(m), cache=cache, transfer=memo)
-                        sb = PolynomialSteered(pb["branches"], pb["exponents"], polynomial_coords(
-                            dirs, t_pose, pb["steering"], fs, n, plane), n)
-                        ref = sb(timg)
-                        score(m, steer, ref, [ref + sb(x) for x in iimgs], group, recs, frames)
-                        continue
-                    looks, idx = steering_looks(
-                        dirs if steer != "static" else dirs[:1], "fixed" if steer == "static"
-                        else steer, plane, mo.bank_step_deg, ring_theta)
-                    firs = [design_cached(head, Directions.from_degrees(*lk), m, fs=fs,
-                                          length=plan.fir_length,
-                                          params=plan.method_params.get(m), cache=cache,
-                                          transfer=memo).fir for lk in looks]
-                    sb = SteeredBeamformer(firs, idx, sch.hop if steer != "static" else n, n)
-                    ref = sb(timg)
-                    score(m, steer, ref, [ref + sb(x) for x in iimgs], group, recs, frames)
-            for s in group:
-                plane_off[s.index] = (t_pose, np.abs(dirs.theta_deg - 90.0))
-            bar.update(len(group) * len(mo.steering))
-    bar.close()
+    scores = steered_scores(scenario, plan, head, images, n, cache, progress)
     timings["evaluation_s"] = time.perf_counter() - t0
-    for s in plan.scenes:
-        for steer in modes:
-            r = {"theta_int_deg": s.theta_int_deg, "target_azimuth_deg": s.target_azimuth_deg,
-                 "interferer_azimuth_deg": s.interferer_azimuth_deg, "steering": steer}
-            r.update(recs[(s.index, steer)])
-            rows.append(r)
-    df = pd.DataFrame.from_records(rows)
-    chans = ["input"] + list(plan.methods)
-    order = ["theta_int_deg", "target_azimuth_deg", "interferer_azimuth_deg", "steering"]
-    df = df[order + [column(c, m) for m in plan.metrics for c in chans]]
-    df = df.sort_values(order, ascending=[False, True, True, True], kind="stable")
-    fr = pd.DataFrame.from_records(frames)
+    df = _scene_rows(plan, ["static"] + list(mo.steering), scores.recs)
+    fr = pd.DataFrame.from_records(scores.frames)
     theta = {s.index: s.theta_int_deg for s in plan.scenes}
     fr.insert(1, "theta_int_deg", fr["scene"].map(theta))
-    # the pose track of the first scene: head angles and every source's head-frame
-    # direction, on the times of its finest schedule
-    s0 = plan.scenes[0]
-    tracks = [schedules[k].track() for k in
-              [(s0.target, s0.target_position)] + list(s0.interferers)]
-    base = max(tracks, key=len)["time_s"].to_numpy()
-    track = pd.DataFrame({"time_s": base})
-    for tr in tracks:
-        for c in tr.columns:
-            if c not in track and (c.startswith("head_") or c.endswith(
-                    ("_azimuth_deg", "_theta_deg"))):
-                track[c] = np.interp(base, tr["time_s"], tr[c])
+    track = _pose_track(plan, images.schedules)
     timings["total_s"] = time.perf_counter() - t_start
-    info = {"ref_mic": m0, "n_samples": n, "duration_s": n / fs, "n_scenes": len(plan.scenes),
-            "n_images": len(images), "poses": {f"{k[0]}@{k[1]}": v.n_poses
-                                              for k, v in schedules.items()},
+    info = {"ref_mic": frontmost_mic(head), "n_samples": n, "duration_s": n / plan.fs,
+            "n_scenes": len(plan.scenes), "n_images": len(images.moving),
+            "poses": {f"{k[0]}@{k[1]}": v.n_poses for k, v in images.schedules.items()},
             "quick": quick, "scenario_path": getattr(scenario, "path", None)}
-    plane = _plane_table(per_frame, plane_off, plan, mo.steering, fw, fs)
-    result = MotionResult(scenes=df.reset_index(drop=True), frames=fr, track=track,
-                          plane=plane, plan=plan, timings=timings, info=info)
+    plane = _plane_table(scores.per_frame, scores.plane_off, plan, mo.steering,
+                         fwsegsnr_params(plan.fs), plan.fs)
+    result = MotionResult(scenes=df, frames=fr, track=track, plane=plane, plan=plan,
+                          timings=timings, info=info)
     if out_dir is not None:
         result.files = write_motion_report(result, out_dir)
     return result
