@@ -27,14 +27,14 @@ import pandas as pd
 from sim.cache import Cache
 from sim.checks import writable_dir
 from sim.cli import Parser, run_cli
+from sim.evaluate.keys import position_key, room_description
+from sim.evaluate.plan import study_plan
+from sim.evaluate.rirs import source_rirs
 from sim.head.base import frontmost_mic
 from sim.radiation.measures import c50_db, drr_db
 from sim.run import default_out
 from sim.scenario import load_scenario
 from sim.scene import build_head, build_room
-from sim.evaluate.keys import position_key, room_description
-from sim.evaluate.plan import study_plan
-from sim.evaluate.rirs import source_rirs
 from sim.study.tables import PAPER
 
 __all__ = ["VARIANTS", "variant_row", "variants_markdown", "main"]
