@@ -4,9 +4,12 @@ study grid, every swept method at every WNG bound.
 The room sees the perturbed array (microphones displaced, gains and phases mismatched,
 self-noise added); the designs use the nominal head, steered at the target direction
 off by the level's DOA error. Per (scene, method, bound) the task returns the input and
-output fwSegSNR and two directivity indices averaged over 300..5000 Hz (in dB): the
-design's own (nominal head, design look) and the one it really has (the perturbed
-array's transfer functions, true target direction).
+output fwSegSNR (``input_db``, ``output_db``; every other metric of the scenario as
+``input_<suffix>``, ``output_<suffix>``, :data:`sim.metrics.METRICS`) and two
+directivity indices averaged over 300..5000 Hz (in dB): the design's own (nominal head,
+design look) and the one it really has (the perturbed array's transfer functions, true
+target direction). Scenes are scored by :func:`sim.evaluate.scenes.score_unit`, as in
+the study.
 """
 
 from __future__ import annotations
@@ -114,16 +117,19 @@ def _perturbed_array(scenario, plan, level, seed, head, cache_dir) -> _Array:
             stds[s.index] = self_noise_std({k: dry[k] for k in srcs},
                                            {k: rirs[p] for k, p in srcs.items()},
                                            level.self_noise_snr_db, n)
-    inputs = EvalInputs(rirs=rirs, firs={}, dry=dry, n=n, fs=plan.fs, metrics=("fwsegsnr",),
+    metrics = ("fwsegsnr", *[m for m in plan.metrics if m not in ("fwsegsnr", "asr")])
+    inputs = EvalInputs(rirs=rirs, firs={}, dry=dry, n=n, fs=plan.fs, metrics=metrics,
                         ref_mic=frontmost_mic(head), n_mics=head.n_mics, seed=seed,
                         noise_stds=stds, noise_tag="noise")
     inputs.mic_renders = mic_renders(inputs, scene_sources(plan.scenes))
     return _Array(true_head, np.ones(head.n_mics) if gains is None else gains, inputs)
 
 
-def _fwsegsnr(inputs: EvalInputs, s, channel: Channel) -> float:
+def _scores(inputs: EvalInputs, s, channel: Channel) -> dict:
+    """``{column: value}`` of scene ``s`` through ``channel`` (prefix ``input`` or
+    ``output``), every metric of the run."""
     unit = Unit(channel, s.target, s.target_position, (SceneSources(s.index, s.interferers),))
-    return score_unit(inputs, unit)[0].values[f"{channel.prefix}_db"]
+    return score_unit(inputs, unit)[0].values
 
 
 def level_task(scenario, cfg, level_index: int, draw: int, quick: bool = True,
@@ -145,7 +151,7 @@ def level_task(scenario, cfg, level_index: int, draw: int, quick: bool = True,
     C_true = diffuse_matrix(true_head.transfer(freqs[band], grid) * g, grid)
     rows = []
     for s in plan.scenes:
-        input_db = _fwsegsnr(inputs, s, Channel("input"))
+        inp = _scores(inputs, s, Channel("input"))
         look = perturb_direction(s.look, level.doa_error_deg, derive_seed(seed, "doa", s.index))
         d_nom = head.transfer(freqs[band], look)[:, 0]
         d_true = true_head.transfer(freqs[band], s.look)[:, 0] * g
@@ -153,14 +159,14 @@ def level_task(scenario, cfg, level_index: int, draw: int, quick: bool = True,
             for wng in cfg.wng_db:
                 w = design_weights(m, head, freqs, look, transfer=memo, wng_db=wng)
                 inputs.firs[(s.index, m, wng)] = fir_filters(w, fs, L)
-                out_db = _fwsegsnr(inputs, s, Channel("output", (s.index, m, wng)))
+                out = _scores(inputs, s, Channel("output", (s.index, m, wng)))
                 del inputs.firs[(s.index, m, wng)]
                 rows.append({
                     "level": level.name, "draw": int(draw), "scene": int(s.index),
                     "theta_int_deg": s.theta_int_deg, "target_azimuth_deg": s.target_azimuth_deg,
                     "interferer_azimuth_deg": s.interferer_azimuth_deg, "method": m,
-                    "wng_db": float(wng), "input_db": input_db, "output_db": out_db,
-                    "gain_db": out_db - input_db,
+                    "wng_db": float(wng), **inp, **out,
+                    "gain_db": out["output_db"] - inp["input_db"],
                     "di_design_db": _di_band(w[band], head, freqs[band], look, d_nom, C_nom),
                     "di_true_db": _di_band(w[band], true_head, freqs[band], s.look, d_true,
                                            C_true)})
