@@ -124,3 +124,77 @@ def test_units_split_finely_give_the_same_scores(tmp_path):
     costs = [u.cost for u in units]
     assert costs == sorted(costs, reverse=True)
     assert {u.cost for u in units if u.channel == Channel("input")} == {2}
+
+
+PLUGIN = '''
+import numpy as np
+from beamforming import register
+from beamforming.baselines import das_weights
+from beamforming.beamformer import look_transfer
+from sim.metrics import register_metric
+
+@register("core_das", description="delay-and-sum from a plugin (its WNG is the largest, "
+          "so a WNG bound leaves it unchanged)", label="Plugin delay-and-sum")
+def _core_das(head, freqs_hz, look, *, transfer, wng_db: float = -20.0):
+    return das_weights(look_transfer(head, freqs_hz, look))
+
+@register_metric("core_level", description="output level re unit power")
+def _level(reference, estimate, fs):
+    return float(10 * np.log10(np.mean(np.square(estimate))))
+'''
+
+
+@pytest.fixture
+def plugin(tmp_path):
+    """A plugin file outside the package; the registries restored after the test."""
+    from beamforming.registry import METHODS
+    from sim import plugins
+    from sim.metrics import METRICS
+
+    saved = dict(METHODS), dict(METRICS), dict(plugins._IMPORTED)
+    path = tmp_path / "core_plugin.py"
+    path.write_text(PLUGIN)
+    yield str(path)
+    for reg, old in zip((METHODS, METRICS, plugins._IMPORTED), saved):
+        reg.clear()
+        reg.update(old)
+
+
+def test_plugin_method_and_metric_in_the_study_the_batch_and_the_sweep(plugin, tmp_path):
+    from sim.robustness import RobustnessConfig, run_robustness
+
+    voices = _voices(tmp_path)
+    common = _common(voices)
+    common.update(plugins=[plugin], metrics=["fwsegsnr", "si_sdr", "core_level"])
+    common["head"].update(self_noise_snr_db=None, mismatch=None)
+    common["beamformer"]["methods"] = ["das", "core_das"]
+    d = {"name": "one_scene", **common, "study": _study(voices).study.model_dump()}
+    sc = parse_scenario(d, base_dir=tmp_path)
+    cache = tmp_path / "cache"
+    study = run_study(sc, quick=True, progress=False, cache=cache, workers=2).scenes
+    mc = tmp_path / "plugin_batch.yaml"
+    mc.write_text(yaml.safe_dump({**_montecarlo(voices), **common, "name": "plugin_batch"}))
+    assert batch.main([str(mc), "--out", str(tmp_path / "batch"), "--workers", "2",
+                       "--no-progress", "--cache", str(cache)]) == 0
+    trials = batch.load_results(tmp_path / "batch")
+    cfg = RobustnessConfig(wng_db=[-20.0], methods=["core_das"], draws=1,
+                           levels=[{"name": "nominal"}])
+    sweep = run_robustness(sc, cfg, tmp_path / "sweep", quick=True, workers=2,
+                           progress=False, cache_dir=cache)
+    for table in (study, trials):
+        for m in ("fwsegsnr", "si_sdr", "core_level"):
+            got, want = table[column("core_das", m)], table[column("das", m)]
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
+        assert np.isfinite(table["input_core_level_db"]).all()
+    np.testing.assert_allclose(study["core_das_db"], trials["core_das_db"], atol=1e-9)
+    assert {"input_core_level_db", "output_core_level_db"} <= set(sweep.columns)
+    np.testing.assert_allclose(sweep["output_db"], study["core_das_db"], atol=1e-9)
+    # on a Dask cluster: fresh worker processes import the plugin themselves
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None, host="127.0.0.1") as cluster:
+        dask = run_study(sc, quick=True, progress=False, cache=cache,
+                         scheduler=cluster.scheduler_address).scenes
+    num = study.select_dtypes("number").columns
+    np.testing.assert_allclose(dask[num].to_numpy(), study[num].to_numpy(), rtol=0, atol=1e-9)

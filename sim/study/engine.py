@@ -45,6 +45,7 @@ from sim.evaluate.progress import progress_bar
 from sim.evaluate.rirs import apply_mismatch, source_rirs
 from sim.evaluate.scene_designs import scene_methods
 from sim.evaluate.scenes import EvalInputs, channel_response, firs_of, plan_units
+from sim.plugins import import_plugins
 from sim.scenario import load_scenario
 from sim.scene import build_head, build_room
 from sim.study.asr import asr_columns, check_study_transcripts, score_columns, study_utterances
@@ -111,6 +112,7 @@ class StudySetup:
 def _setup(scenario, quick, cache, workers, scene_filter, duration_s) -> StudySetup:
     if isinstance(scenario, (str, os.PathLike)):
         scenario = load_scenario(scenario)
+    import_plugins(scenario.plugins)          # idempotent; the workers import them too
     if not isinstance(cache, Cache):
         cache = Cache(cache)
     workers = int(workers) if workers is not None else max(1, min(2, os.cpu_count() or 1))
@@ -265,7 +267,7 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     timings: dict = {}
     setup = _setup(scenario, quick, cache, workers, scene_filter, duration_s)
     plan = setup.plan
-    executor = Executor(setup.workers, scheduler, plugins=getattr(setup.scenario, "plugins", ()))
+    executor = Executor(setup.workers, scheduler, plugins=setup.scenario.plugins)
     t0 = time.perf_counter()
     designs = fixed_designs(setup)
     timings["designs_s"] = time.perf_counter() - t0
