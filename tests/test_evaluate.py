@@ -4,6 +4,7 @@ study's units give the same numbers however finely they are split or run."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,13 @@ import yaml
 
 from sim import batch
 from sim.evaluate.plan import column
-from sim.evaluate.scenes import Channel, plan_units
+from sim.evaluate.scenes import (
+    REFERENCE_COST,
+    SCORE_COST,
+    Channel,
+    lpt_makespan,
+    plan_units,
+)
 from sim.mix import write_wav
 from sim.scenario import parse_scenario
 from sim.speech import speech_signal
@@ -117,14 +124,23 @@ def test_units_split_finely_give_the_same_scores(tmp_path):
     two = run_study(sc, quick=True, progress=False, cache=tmp_path, workers=2)
     num = one.scenes.select_dtypes("number").columns
     np.testing.assert_array_equal(one.scenes[num].to_numpy(), two.scenes[num].to_numpy())
-    units = plan_units(one.plan.scenes, one.plan.methods, [], workers=2)
-    # 2 targets x 3 channels, split until there are 16 units per worker or a scene each
-    assert len(units) == 2 * 3 * 3 and all(len(u.scenes) == 1 for u in units)
-    # heaviest first; the reference microphone's units render nothing of their own
+    plan = one.plan
+    # units cover every (scene, channel) once, heaviest first
+    units = plan_units(plan.scenes, plan.methods, [], workers=2)
+    cover = sorted((sc.index, u.channel.prefix) for u in units for sc in u.scenes)
+    assert cover == sorted((s.index, c) for s in plan.scenes for c in ["input", *plan.methods])
     costs = [u.cost for u in units]
     assert costs == sorted(costs, reverse=True)
-    assert {u.cost for u in units if u.channel == Channel("input")} == {2}
-
+    # the reference microphone's units render nothing of their own
+    assert all(u.cost == REFERENCE_COST + SCORE_COST * len(u.scenes)
+               for u in units if u.channel == Channel("input"))
+    # one target group of 12 scenes on two workers: split, so that neither waits long
+    # for the other (unsplit: the input's unit and each method's, of unequal costs)
+    group = [replace(plan.scenes[0], index=k) for k in range(12)]
+    split = plan_units(group, plan.methods, [], workers=2)
+    whole = plan_units(group, plan.methods, [], workers=1)
+    assert len(whole) == 3 and len(split) > 3
+    assert lpt_makespan([u.cost for u in split], 2) < lpt_makespan([u.cost for u in whole], 2)
 
 PLUGIN = '''
 import numpy as np

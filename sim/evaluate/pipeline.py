@@ -46,15 +46,16 @@ def per_scene_stage(head, plan: StudyPlan, rirs: Mapping, dry: Mapping,
 
 
 def eval_inputs(head, plan: StudyPlan, rirs: Mapping, dry: Mapping, firs: Mapping,
-                per_scene: PerScene, asr_utterances: dict | None = None) -> EvalInputs:
+                per_scene: PerScene, executor=None) -> EvalInputs:
     """The units' shared inputs; ``firs``: ``{(look key, method): (N, L)}`` of the fixed
-    designs. The renders at the reference microphone are made here, once each."""
+    designs. The renders at the reference microphone are made here, once each (on
+    ``executor`` if given)."""
     n = len(next(iter(dry.values())))
     inputs = EvalInputs(rirs=dict(rirs), firs={**firs, **firs_of(per_scene.designs)},
                         dry=dict(dry), n=n, fs=int(plan.fs), metrics=tuple(plan.metrics),
                         ref_mic=frontmost_mic(head), n_mics=head.n_mics, seed=int(plan.seed),
-                        noise_stds=per_scene.noise_stds, asr_utterances=asr_utterances)
-    inputs.mic_renders = mic_renders(inputs, scene_sources(plan.scenes))
+                        noise_stds=per_scene.noise_stds)
+    inputs.mic_renders = mic_renders(inputs, scene_sources(plan.scenes), executor)
     return inputs
 
 

@@ -19,7 +19,7 @@ from sim.speech import speech_signal
 
 __all__ = ["DEFAULT_METRICS", "KNOWN_METRICS", "StudyScene", "StudyPlan", "column",
            "split_column", "study_plan", "run_plan", "dry_signals",
-           "check_study_memory", "sphere_grid_size"]
+           "check_study_memory", "mic_render_bytes", "sphere_grid_size"]
 
 #: Metrics computed unless the scenario asks otherwise.
 DEFAULT_METRICS = ("fwsegsnr", "si_sdr")
@@ -27,6 +27,9 @@ DEFAULT_METRICS = ("fwsegsnr", "si_sdr")
 #: against a reference analysed once; any other registered metric
 #: (:data:`sim.metrics.METRICS`, e.g. a plugin's) is its function called per signal.
 KNOWN_METRICS = ("fwsegsnr", "si_sdr", "pesq", "stoi", "asr")
+#: Bytes the reference microphone's renders of a run may take (float64, one per distinct
+#: source position); beyond it each unit renders its own, as for the other channels.
+MIC_RENDER_BUDGET_BYTES = 2 * 2 ** 30
 
 
 def column(channel: str, metric: str) -> str:
@@ -187,14 +190,23 @@ def sphere_grid_size(step_deg: float) -> int:
     return rings * int(round(360.0 / step_deg)) + 2
 
 
+def mic_render_bytes(n_samples: int, n_sources: int) -> int:
+    """Memory the reference microphone's renders of a run take (0 beyond the budget
+    :data:`MIC_RENDER_BUDGET_BYTES`, where each unit renders its own)."""
+    size = 8 * int(n_samples) * int(n_sources)
+    return size if size <= MIC_RENDER_BUDGET_BYTES else 0
+
+
 def check_study_memory(plan: StudyPlan, n_mics: int, workers: int,
                        duration_field: str = "speech.duration_s") -> None:
     """Refuse a plan whose largest allocations exceed the available memory, naming the
     scenario setting that sizes them (before any design or RIR is computed).
 
     The largest are the head transfer matrix of the finest design grid, complex
-    (L/2 + 1, M, N) with its diffuse-field matrix, and the speech: every dry signal
-    plus about six signal-length buffers per worker process (renders, convolutions).
+    (L/2 + 1, M, N) with its diffuse-field matrix, and the speech: every dry signal,
+    the renders at the reference microphone (one per distinct source position,
+    :func:`mic_render_bytes`) and about six signal-length buffers
+    per worker process (renders, convolutions).
     """
     steps = [p["grid_step_deg"] for p in plan.method_params.values() if "grid_step_deg" in p]
     if steps:
@@ -205,6 +217,8 @@ def check_study_memory(plan: StudyPlan, n_mics: int, workers: int,
                      f"grid_step_deg = {min(steps):g})",
                      "pass a smaller beamformer.fir_length or a larger grid_step_deg")
     n = plan.duration_s * plan.fs
-    check_memory(8 * n * (len(plan.speech) + 6 * workers),
+    sources = {src for s in plan.scenes for src in [(s.target, s.target_position),
+                                                     *s.interferers]}
+    check_memory(8 * n * (len(plan.speech) + 6 * workers) + mic_render_bytes(n, len(sources)),
                  f"{plan.duration_s:g} s of speech per source at {plan.fs} Hz "
                  f"({duration_field})", f"pass a shorter {duration_field}")

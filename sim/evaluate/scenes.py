@@ -14,20 +14,22 @@ them: the target's render and its reference analysis once
 self-noise and the metrics. Only distinct renders are computed: the renders at the
 reference microphone do not depend on the target, so :func:`mic_renders` makes each
 once per (source, position) for the whole run, where the target groups would redo
-them. :func:`plan_units` splits the groups into units of a few scenes each, so that
-the workers stay busy to the end.
+them. :func:`plan_units` orders the units by their cost, heaviest first, and splits
+the groups into smaller units where that shortens the run, so that the workers stay
+busy to the end.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
+import heapq
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from sim.asr import asr_score, direct_path_delay
 from sim.evaluate.keys import direction_key
-from sim.evaluate.plan import column
+from sim.evaluate.plan import column, mic_render_bytes
 from sim.evaluate.scene_designs import scene_noise
 from sim.evaluate.scorer import MetricScorer
 from sim.selfnoise import noise_output
@@ -35,11 +37,14 @@ from sim.study.asr import image_signal, score_columns
 from sim.study.scoring import effective_response, render
 
 __all__ = ["Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit", "channel_response",
-           "evaluate", "firs_of", "mic_renders", "plan_units", "scene_sources", "score_unit"]
+           "evaluate", "firs_of", "lpt_makespan", "mic_render", "mic_renders", "plan_units", "scene_sources",
+           "score_unit"]
 
-#: Units per worker that :func:`plan_units` aims at at least (finer units: a better
-#: balance at the end of a run, for one more target render and analysis per split).
-UNITS_PER_WORKER = 16
+#: Pieces a target group may be split into (:func:`plan_units`).
+SPLITS = (1, 2, 3, 4, 6, 12)
+#: Relative costs of a unit's parts (one render, the target's reference analysis, one
+#: score), measured with ``benchmarks/evaluation_units.py --costs``.
+RENDER_COST, REFERENCE_COST, SCORE_COST = 1.0, 0.7, 0.85
 
 
 @dataclass(frozen=True)
@@ -71,14 +76,15 @@ class Unit:
     scenes: tuple
 
     @property
-    def cost(self) -> int:
-        """Estimated work: a score counts two renders (fwSegSNR's STFTs and the band
-        analysis outweigh one overlap-add convolution); at the reference microphone
-        the renders are made once for the run (:func:`mic_renders`), not here."""
-        scores = len(self.scenes)
-        if self.channel.fir is None:
-            return 2 * scores
-        return 1 + sum(len(s.interferers) for s in self.scenes) + 2 * scores
+    def cost(self) -> float:
+        """Estimated work in renders: the target's reference analysis, one score per
+        scene and, through a FIR channel, the target's and the interferers' renders (at
+        the reference microphone they are made once for the run, :func:`mic_renders`)."""
+        renders = 0
+        if self.channel.fir is not None:
+            renders = 1 + sum(len(s.interferers) for s in self.scenes)
+        return (REFERENCE_COST + SCORE_COST * len(self.scenes)
+                + RENDER_COST * renders)
 
 
 @dataclass
@@ -148,12 +154,28 @@ def _source_render(inputs: EvalInputs, channel: Channel, name: str, position: tu
     return render(inputs.dry[name], channel_response(inputs, channel, position), inputs.n)
 
 
-def mic_renders(inputs: EvalInputs, sources: Iterable[tuple]) -> dict:
+def mic_render(inputs: EvalInputs, source: tuple) -> np.ndarray:
+    """The render of ``source = (name, position key)`` at the reference microphone."""
+    return render(inputs.dry[source[0]],
+                  channel_response(inputs, Channel("input"), source[1]), inputs.n)
+
+
+def mic_renders(inputs: EvalInputs, sources: Iterable[tuple], executor=None) -> dict:
     """``{(name, position key): render at the reference microphone}`` of the distinct
-    ``sources`` (the same as every unit at that channel would render)."""
-    mic = Channel("input")
-    return {src: render(inputs.dry[src[0]], channel_response(inputs, mic, src[1]), inputs.n)
-            for src in dict.fromkeys(sources)}
+    ``sources`` (the same as every unit at that channel would render), on ``executor``
+    if given; ``{}`` where they would take more than
+    :data:`sim.evaluate.plan.MIC_RENDER_BUDGET_BYTES`."""
+    srcs = list(dict.fromkeys(sources))
+    if not mic_render_bytes(inputs.n, len(srcs)):
+        return {}
+    if executor is None:
+        return {src: mic_render(inputs, src) for src in srcs}
+    out = {}
+    for o in executor.map(mic_render, inputs, srcs):
+        if o.error is not None:
+            raise o.error
+        out[srcs[o.index]] = o.value
+    return {src: out[src] for src in srcs}
 
 
 def _self_noise(inputs: EvalInputs, index: int, channel: Channel):
@@ -196,23 +218,18 @@ def _chunks(scenes: tuple, size: int) -> list[tuple]:
     return [scenes[k:k + size] for k in range(0, len(scenes), size)] or [()]
 
 
-def plan_units(scenes: Sequence, methods: Sequence[str], per_scene: Sequence[str], *,
-               workers: int = 1) -> list[Unit]:
-    """The units of a run, heaviest first.
+def lpt_makespan(costs: Iterable[float], workers: int) -> float:
+    """The largest load of ``workers`` when each cost, largest first, goes to the least
+    loaded worker (what a pool fed heaviest first does)."""
+    loads = [0.0] * max(1, int(workers))
+    heapq.heapify(loads)
+    for c in sorted(costs, reverse=True):
+        heapq.heappush(loads, heapq.heappop(loads) + c)
+    return max(loads)
 
-    ``scenes``: :class:`sim.evaluate.plan.StudyScene` s; ``methods``: every method of the
-    run, ``per_scene`` those designed for each scene (FIR key ``(scene index, method)``;
-    the others ``(look key, method)``). With several ``workers`` a target group is
-    split into units of fewer scenes, about :data:`UNITS_PER_WORKER` units per worker.
-    """
-    groups: dict = {}
-    for s in scenes:
-        groups.setdefault((s.target, s.target_position), []).append(s)
-    shared = [Channel("input")] + [m for m in methods if m not in per_scene]
-    n_shared = len(groups) * len(shared)
-    largest = max(len(g) for g in groups.values())
-    pieces = 1 if workers <= 1 else max(1, -(-UNITS_PER_WORKER * workers // max(n_shared, 1)))
-    size = max(1, -(-largest // pieces))
+
+def _units(groups: dict, shared: list, per_scene: Sequence[str], pieces: int) -> list[Unit]:
+    size = max(1, -(-max(len(g) for g in groups.values()) // pieces))
     units = []
     for (tname, tkey), group in groups.items():
         srcs = tuple(SceneSources(s.index, s.interferers) for s in group)
@@ -222,6 +239,26 @@ def plan_units(scenes: Sequence, methods: Sequence[str], per_scene: Sequence[str
             units += [Unit(ch, tname, tkey, part) for part in _chunks(srcs, size)]
         for s, src in zip(group, srcs):
             units += [Unit(Channel(m, (s.index, m)), tname, tkey, (src,)) for m in per_scene]
+    return units
+
+
+def plan_units(scenes: Sequence, methods: Sequence[str], per_scene: Sequence[str], *,
+               workers: int = 1) -> list[Unit]:
+    """The units of a run, heaviest first (:attr:`Unit.cost`).
+
+    ``scenes``: :class:`sim.evaluate.plan.StudyScene` s; ``methods``: every method of the
+    run, ``per_scene`` those designed for each scene (FIR key ``(scene index, method)``;
+    the others ``(look key, method)``). With several ``workers`` the target groups are
+    split into :data:`SPLITS` pieces, whichever gives the shortest run
+    (:func:`lpt_makespan` of the units' costs): a split balances the end of a run but
+    repeats the target's render and analysis once more per piece.
+    """
+    groups: dict = {}
+    for s in scenes:
+        groups.setdefault((s.target, s.target_position), []).append(s)
+    shared = [Channel("input")] + [m for m in methods if m not in per_scene]
+    plans = [_units(groups, shared, per_scene, p) for p in (SPLITS if workers > 1 else (1,))]
+    units = min(plans, key=lambda u: lpt_makespan([x.cost for x in u], workers))
     units.sort(key=lambda u: -u.cost)             # heaviest first: a balanced pool
     return units
 

@@ -282,15 +282,15 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     timings["scene_designs_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    inputs = eval_inputs(setup.head, plan, rirs, dry, firs_of(designs), per)
-    asr = None
-    if "asr" in plan.metrics:
-        asr = asr_stage(inputs, plan, per, setup.workers)
-        inputs.asr_utterances = asr.utterances
     bar = progress_bar(sum(len(plan.methods) + 1 for _ in plan.scenes), progress,
                        f"{plan.name}: scenes x channels", unit="scene-channel")
+    asr = None
     try:
         with executor:
+            inputs = eval_inputs(setup.head, plan, rirs, dry, firs_of(designs), per, executor)
+            if "asr" in plan.metrics:
+                asr = asr_stage(inputs, plan, per, setup.workers)
+                inputs.asr_utterances = asr.utterances
             rows = score_plan(plan, inputs, per, executor, bar)
     finally:
         bar.close()
