@@ -64,7 +64,7 @@ def main(argv=None) -> int:
     recomputed = 0
     for lk in looks:
         for m in sc.beamformer.names:
-            recomputed += batch.design_task(sc, lk, m, cache)["recomputed"]
+            recomputed += batch.design_task(batch.BatchWork(sc, cache), (lk, m))["recomputed"]
     print(f"warm-up: {len(looks)} looks x {len(sc.beamformer.names)} methods "
           f"({recomputed} computed, the rest cached) in {time.perf_counter() - t0:.1f} s")
 

@@ -24,7 +24,7 @@ head:
   # montecarlo.room.head_position_frac of the drawn room.
   position_m: [3.5, 2.7, 1.35]
   yaw_deg: 0.0
-  self_noise_snr_db: null   # not supported by the batch engine (linearity in the sources)
+  self_noise_snr_db: null   # e.g. 30.0: sensor self-noise at this SNR, as in the study
   mismatch: null
 
 speech:

@@ -58,10 +58,10 @@ from sim.batch.draws import look_of, mc_seed, trial_params, trial_scenario
 from sim.batch.runner import BatchResult, run_batch
 from sim.batch.store import STORE_NAME, ResultStore, open_store, scenario_fingerprint
 from sim.batch.summary import load_results, plot_gains, summarize, summary_markdown, write_outputs
-from sim.batch.tasks import design_task, trial_task
+from sim.batch.tasks import BatchWork, design_task, trial_task
 
 __all__ = [
-    "BatchResult", "ResultStore", "STORE_NAME", "trial_params", "trial_scenario",
+    "BatchResult", "BatchWork", "ResultStore", "STORE_NAME", "trial_params", "trial_scenario",
     "design_task", "trial_task", "run_batch", "load_results", "summarize",
     "summary_markdown", "plot_gains", "write_outputs", "open_store", "scenario_fingerprint",
     "look_of", "mc_seed", "main",

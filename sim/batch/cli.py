@@ -62,7 +62,7 @@ def _main(argv=None) -> int:
         out = args.out if args.out is not None else Path("out") / sc.name
         return robustness_main(
             [str(args.scenario), "--out", str(out), "--workers", str(args.workers)]
-            + (["--quick"] if args.quick else [])
+            + (["--quick"] if args.quick else []) + (["--resume"] if args.resume else [])
             + ([] if args.scheduler is None else ["--scheduler", args.scheduler])
             + ([] if args.cache is None else ["--cache", str(args.cache)]))
     if sc.montecarlo is None:

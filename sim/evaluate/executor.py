@@ -188,8 +188,12 @@ class Executor:
         return self._client is not None or self.scheduler is not None
 
     @property
-    def parallel(self) -> bool:
-        return self.distributed or self.workers > 1
+    def slots(self) -> int:
+        """How many items run at once: the local workers (1 in this process), or the
+        Dask cluster's worker threads."""
+        if self.distributed:
+            return max(1, sum(self._dask_client().nthreads().values()))
+        return max(1, self.workers)
 
     def __enter__(self) -> "Executor":
         return self

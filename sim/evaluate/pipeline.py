@@ -62,7 +62,5 @@ def eval_inputs(head, plan: StudyPlan, rirs: Mapping, dry: Mapping, firs: Mappin
 def score_plan(plan: StudyPlan, inputs: EvalInputs, per_scene: PerScene, executor,
                bar=None) -> dict:
     """``{scene index: {column: value}}`` of every scene of the plan, every channel."""
-    workers = executor.workers if not executor.distributed else 2 * executor.workers
-    units = plan_units(plan.scenes, plan.methods, per_scene.methods,
-                       workers=workers if executor.parallel else 1)
+    units = plan_units(plan.scenes, plan.methods, per_scene.methods, workers=executor.slots)
     return evaluate(inputs, units, executor, bar)

@@ -21,8 +21,8 @@ busy to the end.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
 import heapq
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,8 +37,8 @@ from sim.study.asr import image_signal, score_columns
 from sim.study.scoring import effective_response, render
 
 __all__ = ["Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit", "channel_response",
-           "evaluate", "firs_of", "lpt_makespan", "mic_render", "mic_renders", "plan_units", "scene_sources",
-           "score_unit"]
+           "evaluate", "firs_of", "lpt_makespan", "mic_render", "mic_renders", "plan_units",
+           "scene_sources", "score_unit"]
 
 #: Pieces a target group may be split into (:func:`plan_units`).
 SPLITS = (1, 2, 3, 4, 6, 12)
