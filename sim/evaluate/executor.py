@@ -20,6 +20,8 @@ outcome carries the exception and the caller decides.
 from __future__ import annotations
 
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -115,6 +117,8 @@ class _Shared:
 
 
 def _init_local(shared, plugins) -> None:
+    if hasattr(signal, "pthread_sigmask"):         # held back in the parent while forking
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     prepare_worker(plugins)
     _Shared.value = shared
 
@@ -138,8 +142,22 @@ class _ProcessPool:
         self.ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                       initializer=_init_local, initargs=(shared, plugins))
 
-    def __enter__(self) -> ProcessPoolExecutor:
-        return self.ex
+    def __enter__(self) -> "_ProcessPool":
+        return self
+
+    def submit_all(self, fn, items: dict) -> dict:
+        """``{future: key}`` of ``fn(item)`` for every ``key: item``. Ctrl-C is held back
+        while the pool forks its workers (the first submit): a SIGINT that lands in the
+        interpreter's at-fork hooks is lost ("Exception ignored"), and the run would go
+        on; held back, it is raised here, right after."""
+        held = (threading.current_thread() is threading.main_thread()
+                and hasattr(signal, "pthread_sigmask"))
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if held else None
+        try:
+            return {self.ex.submit(_call_local, fn, item): k for k, item in items.items()}
+        finally:
+            if held:
+                signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
     def __exit__(self, exc_type, exc, tb):
         if exc_type is not None and not issubclass(exc_type, Exception):
@@ -234,8 +252,8 @@ class Executor:
         pending = dict(enumerate(items))
         attempts = dict.fromkeys(pending, 0)
         while pending:
-            with _ProcessPool(min(self.workers, len(pending)), shared, self.plugins) as ex:
-                futs = {ex.submit(_call_local, fn, pending[k]): k for k in list(pending)}
+            with _ProcessPool(min(self.workers, len(pending)), shared, self.plugins) as pool:
+                futs = pool.submit_all(fn, dict(pending))
                 for fut in as_completed(futs):
                     k = futs[fut]
                     try:
