@@ -21,12 +21,13 @@ __all__ = ["main"]
 def _parser() -> argparse.ArgumentParser:
     ap = Parser(
         prog="python -m sim.batch",
-        description="Monte-Carlo batch of random scenes on Dask (see sim/batch/__init__.py).")
+        description="Monte-Carlo batch of random scenes, in local processes or on Dask "
+                    "(see sim/batch/__init__.py).")
     ap.add_argument("scenario", type=Path, help="scenario YAML with a 'montecarlo' section")
     ap.add_argument("--trials", type=int, default=None, help="number of trials (default: "
                     "montecarlo.trials)")
     ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, "
-                    "e.g. tcp://127.0.0.1:8786 (default: start a LocalCluster)")
+                    "e.g. tcp://127.0.0.1:8786 (default: local worker processes)")
     ap.add_argument("--workers", type=int, default=2, help="local worker processes, 1 thread "
                     "each (without --scheduler; default 2)")
     ap.add_argument("--out", type=Path, default=None, help="results directory (default "
@@ -61,7 +62,7 @@ def _main(argv=None) -> int:
         out = args.out if args.out is not None else Path("out") / sc.name
         return robustness_main(
             [str(args.scenario), "--out", str(out), "--workers", str(args.workers)]
-            + (["--quick"] if args.quick else [])
+            + (["--quick"] if args.quick else []) + (["--resume"] if args.resume else [])
             + ([] if args.scheduler is None else ["--scheduler", args.scheduler])
             + ([] if args.cache is None else ["--cache", str(args.cache)]))
     if sc.montecarlo is None:

@@ -1,6 +1,6 @@
 """What a study run reads from its scenario: the scenes, the sources' dry signals,
-the beamformer methods and the metrics (:func:`study_plan`), and the keys and column
-names every other part of :mod:`sim.study` shares."""
+the beamformer methods and the metrics (:func:`study_plan`), and the column names
+every runner shares."""
 
 from __future__ import annotations
 
@@ -10,19 +10,26 @@ from typing import Any
 import numpy as np
 
 from sim.checks import check_memory
+from sim.evaluate.keys import position_key
 from sim.geometry import Directions
 from sim.metrics import METRICS
 from sim.mix import level
 from sim.scene import speech_seed
 from sim.speech import speech_signal
 
-__all__ = ["DEFAULT_METRICS", "StudyScene", "StudyPlan", "column",
-           "split_column",
-           "direction_key", "position_key", "study_plan", "run_plan", "dry_signals",
-           "check_study_memory", "sphere_grid_size"]
+__all__ = ["DEFAULT_METRICS", "KNOWN_METRICS", "StudyScene", "StudyPlan", "column",
+           "split_column", "study_plan", "run_plan", "dry_signals",
+           "check_study_memory", "mic_render_bytes", "sphere_grid_size"]
 
 #: Metrics computed unless the scenario asks otherwise.
 DEFAULT_METRICS = ("fwsegsnr", "si_sdr")
+#: The package's own metrics that :class:`sim.study.scoring.TargetScorer` computes
+#: against a reference analysed once; any other registered metric
+#: (:data:`sim.metrics.METRICS`, e.g. a plugin's) is its function called per signal.
+KNOWN_METRICS = ("fwsegsnr", "si_sdr", "pesq", "stoi", "asr")
+#: Bytes the reference microphone's renders of a run may take (float64, one per distinct
+#: source position); beyond it each unit renders its own, as for the other channels.
+MIC_RENDER_BUDGET_BYTES = 2 * 2 ** 30
 
 
 def column(channel: str, metric: str) -> str:
@@ -43,16 +50,6 @@ def split_column(name: str) -> tuple[str | None, str | None]:
     return None, None
 
 
-def direction_key(d: Directions) -> tuple[float, float]:
-    """Hashable (azimuth_deg, theta_deg) of a single direction, rounded to 1e-6 deg."""
-    return (round(float(d.azimuth_deg[0]) % 360.0, 6), round(float(d.theta_deg[0]), 6))
-
-
-def position_key(p) -> tuple[float, float, float]:
-    """Hashable room position rounded to 1e-9 m."""
-    return tuple(round(float(v), 9) for v in np.asarray(p, float).ravel()[:3])
-
-
 @dataclass
 class StudyScene:
     """One scene of the study grid, in the form the engine needs."""
@@ -65,6 +62,15 @@ class StudyScene:
     target_position: tuple               # position key
     interferers: tuple                   # ((source name, position key), ...)
     look: Directions                     # target direction, head frame
+    #: every interferer's (azimuth_deg, theta_deg) in the head frame (LCMV nulls);
+    #: empty: the study grid's one interferer at (interferer_azimuth_deg, theta_int_deg)
+    interferer_directions_deg: tuple = ()
+
+    @property
+    def null_directions_deg(self) -> list:
+        """The interferers' head-frame directions (deg), nulls of a per-scene LCMV."""
+        return [tuple(d) for d in self.interferer_directions_deg] or [
+            (self.interferer_azimuth_deg, self.theta_int_deg)]
 
     @property
     def interferer_positions(self) -> tuple:
@@ -184,14 +190,23 @@ def sphere_grid_size(step_deg: float) -> int:
     return rings * int(round(360.0 / step_deg)) + 2
 
 
+def mic_render_bytes(n_samples: int, n_sources: int) -> int:
+    """Memory the reference microphone's renders of a run take (0 beyond the budget
+    :data:`MIC_RENDER_BUDGET_BYTES`, where each unit renders its own)."""
+    size = 8 * int(n_samples) * int(n_sources)
+    return size if size <= MIC_RENDER_BUDGET_BYTES else 0
+
+
 def check_study_memory(plan: StudyPlan, n_mics: int, workers: int,
                        duration_field: str = "speech.duration_s") -> None:
     """Refuse a plan whose largest allocations exceed the available memory, naming the
     scenario setting that sizes them (before any design or RIR is computed).
 
     The largest are the head transfer matrix of the finest design grid, complex
-    (L/2 + 1, M, N) with its diffuse-field matrix, and the speech: every dry signal
-    plus about six signal-length buffers per worker process (renders, convolutions).
+    (L/2 + 1, M, N) with its diffuse-field matrix, and the speech: every dry signal,
+    the renders at the reference microphone (one per distinct source position,
+    :func:`mic_render_bytes`) and about six signal-length buffers
+    per worker process (renders, convolutions).
     """
     steps = [p["grid_step_deg"] for p in plan.method_params.values() if "grid_step_deg" in p]
     if steps:
@@ -202,6 +217,8 @@ def check_study_memory(plan: StudyPlan, n_mics: int, workers: int,
                      f"grid_step_deg = {min(steps):g})",
                      "pass a smaller beamformer.fir_length or a larger grid_step_deg")
     n = plan.duration_s * plan.fs
-    check_memory(8 * n * (len(plan.speech) + 6 * workers),
+    sources = {src for s in plan.scenes for src in [(s.target, s.target_position),
+                                                     *s.interferers]}
+    check_memory(8 * n * (len(plan.speech) + 6 * workers) + mic_render_bytes(n, len(sources)),
                  f"{plan.duration_s:g} s of speech per source at {plan.fs} Hz "
                  f"({duration_field})", f"pass a shorter {duration_field}")

@@ -1,0 +1,291 @@
+"""Scoring scenes: the one evaluation path of the study, the batch and the sweep.
+
+A scene is a target source and its interferers, each a (source name, position key)
+pair whose RIRs are known. A *channel* is where a signal is picked up: the reference
+(frontmost) microphone, or a design's FIR filters (a fixed design per look, or a
+design made for the scene alone). Everything is linear
+(:mod:`sim.study.scoring`): a source reaches a channel through one effective response,
+so a scene's signal at a channel is the sum of one render per source, plus the
+scene's sensor self-noise through the channel.
+
+One :class:`Unit` of work is one target through one channel for the scenes that share
+them: the target's render and its reference analysis once
+(:class:`sim.evaluate.scorer.MetricScorer`), then per scene the interferers' renders, the
+self-noise and the metrics. Only distinct renders are computed: the renders at the
+reference microphone do not depend on the target, so :func:`mic_renders` makes each
+once per (source, position) for the whole run, where the target groups would redo
+them. :func:`plan_units` orders the units by their cost, heaviest first, and splits
+the groups into smaller units where that shortens the run, so that the workers stay
+busy to the end.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim.asr import asr_score, direct_path_delay
+from sim.evaluate.keys import direction_key
+from sim.evaluate.plan import column, mic_render_bytes
+from sim.evaluate.scene_designs import scene_noise
+from sim.evaluate.scorer import MetricScorer
+from sim.selfnoise import noise_output
+from sim.study.asr import image_signal, score_columns
+from sim.study.scoring import effective_response, render
+
+__all__ = ["Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit", "channel_response",
+           "evaluate", "firs_of", "lpt_makespan", "mic_render", "mic_renders", "plan_units",
+           "scene_sources", "score_unit"]
+
+#: Pieces a target group may be split into (:func:`plan_units`).
+SPLITS = (1, 2, 3, 4, 6, 12)
+#: Relative costs of a unit's parts (one render, the target's reference analysis, one
+#: score), measured with ``benchmarks/evaluation_units.py --costs``.
+RENDER_COST, REFERENCE_COST, SCORE_COST = 1.0, 0.7, 0.85
+
+
+@dataclass(frozen=True)
+class Channel:
+    """Where a signal is picked up: ``prefix`` names its columns (``"input"`` or a
+    method); ``fir`` is the key of its FIR filters in :attr:`EvalInputs.firs`
+    (``None``: the reference microphone)."""
+
+    prefix: str
+    fir: tuple | None = None
+
+
+@dataclass(frozen=True)
+class SceneSources:
+    """The part of a scene a unit needs: its index and its interferers
+    ``((source name, position key), ...)``."""
+
+    index: int
+    interferers: tuple
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One target (name, position key) through one channel, for ``scenes``."""
+
+    channel: Channel
+    target: str
+    target_position: tuple
+    scenes: tuple
+
+    @property
+    def cost(self) -> float:
+        """Estimated work in renders: the target's reference analysis, one score per
+        scene and, through a FIR channel, the target's and the interferers' renders (at
+        the reference microphone they are made once for the run, :func:`mic_renders`)."""
+        renders = 0
+        if self.channel.fir is not None:
+            renders = 1 + sum(len(s.interferers) for s in self.scenes)
+        return (REFERENCE_COST + SCORE_COST * len(self.scenes)
+                + RENDER_COST * renders)
+
+
+@dataclass
+class EvalInputs:
+    """What every unit of a run reads (shared with the workers, never modified there).
+
+    Attributes
+    ----------
+    rirs : dict
+        ``{position key: (N, T)}``, the mismatch folded in.
+    firs : dict
+        ``{fir key: (N, L)}``: ``(look key, method)`` and ``(scene index, method)``.
+    dry : dict
+        ``{source name: (n,)}`` levelled dry signals.
+    n, fs : int
+        Signal length (samples) and sampling rate (Hz).
+    metrics : tuple of str
+    ref_mic : int
+        The reference (frontmost) microphone.
+    n_mics, seed : int
+        For the self-noise (:func:`sim.evaluate.scene_designs.scene_noise`).
+    noise_stds : dict or None
+        Self-noise standard deviation per scene index (None: no self-noise).
+    noise_tag : str
+        The self-noise of scene ``i`` is drawn from ``derive_seed(seed, noise_tag, i)``.
+    asr_utterances : dict or None
+        ``{target name: utterances}`` when the metrics hold ``asr``.
+    mic_renders : dict
+        ``{(source name, position key): (n,)}`` renders at the reference microphone.
+    """
+
+    rirs: dict
+    firs: dict
+    dry: dict
+    n: int
+    fs: int
+    metrics: tuple
+    ref_mic: int
+    n_mics: int
+    seed: int
+    noise_stds: dict | None = None
+    noise_tag: str = "self_noise"
+    asr_utterances: dict | None = None
+    mic_renders: dict = field(default_factory=dict)
+
+
+@dataclass
+class SceneScores:
+    """The columns one unit computed for one scene."""
+
+    index: int
+    values: dict
+
+
+def channel_response(inputs: EvalInputs, channel: Channel, position: tuple) -> np.ndarray:
+    """Response of a source position through a channel: a microphone's RIR or the
+    effective response through the channel's FIR filters."""
+    rir = inputs.rirs[position]
+    if channel.fir is None:
+        return rir[inputs.ref_mic]
+    return effective_response(rir, inputs.firs[channel.fir])
+
+
+def _source_render(inputs: EvalInputs, channel: Channel, name: str, position: tuple):
+    if channel.fir is None and (name, position) in inputs.mic_renders:
+        return inputs.mic_renders[(name, position)]
+    return render(inputs.dry[name], channel_response(inputs, channel, position), inputs.n)
+
+
+def mic_render(inputs: EvalInputs, source: tuple) -> np.ndarray:
+    """The render of ``source = (name, position key)`` at the reference microphone."""
+    return render(inputs.dry[source[0]],
+                  channel_response(inputs, Channel("input"), source[1]), inputs.n)
+
+
+def mic_renders(inputs: EvalInputs, sources: Iterable[tuple], executor=None) -> dict:
+    """``{(name, position key): render at the reference microphone}`` of the distinct
+    ``sources`` (the same as every unit at that channel would render), on ``executor``
+    if given; ``{}`` where they would take more than
+    :data:`sim.evaluate.plan.MIC_RENDER_BUDGET_BYTES`."""
+    srcs = list(dict.fromkeys(sources))
+    if not mic_render_bytes(inputs.n, len(srcs)):
+        return {}
+    if executor is None:
+        return {src: mic_render(inputs, src) for src in srcs}
+    out = {}
+    for o in executor.map(mic_render, inputs, srcs):
+        if o.error is not None:
+            raise o.error
+        out[srcs[o.index]] = o.value
+    return {src: out[src] for src in srcs}
+
+
+def _self_noise(inputs: EvalInputs, index: int, channel: Channel):
+    """The scene's self-noise through a channel (None without self-noise)."""
+    if inputs.noise_stds is None:
+        return None
+    v = scene_noise(inputs.n_mics, inputs.n, inputs.noise_stds[index], inputs.seed, index,
+                    inputs.noise_tag)
+    return v[inputs.ref_mic] if channel.fir is None else noise_output(v, inputs.firs[channel.fir])
+
+
+def score_unit(inputs: EvalInputs, unit: Unit) -> list[SceneScores]:
+    """Score every scene of ``unit`` (see the module docstring)."""
+    ch = unit.channel
+    y_t = _source_render(inputs, ch, unit.target, unit.target_position)
+    scorer = MetricScorer(y_t, inputs.fs, inputs.metrics)
+    asr = None
+    if "asr" in inputs.metrics:          # the target alone through this channel: a ceiling
+        utts = inputs.asr_utterances[unit.target]
+        delay = direct_path_delay(channel_response(inputs, ch, unit.target_position))
+        asr = score_columns(image_signal(ch.prefix),
+                            asr_score(y_t, inputs.fs, utts, delay=delay))
+    out = []
+    for scene in unit.scenes:
+        y = y_t.copy()
+        for name, position in scene.interferers:
+            y += _source_render(inputs, ch, name, position)
+        v = _self_noise(inputs, scene.index, ch)
+        if v is not None:
+            y += v
+        row = {column(ch.prefix, m): val for m, val in scorer.score(y).items()}
+        if asr is not None:
+            row.update(asr)
+            row.update(score_columns(ch.prefix, asr_score(y, inputs.fs, utts, delay=delay)))
+        out.append(SceneScores(scene.index, row))
+    return out
+
+
+def _chunks(scenes: tuple, size: int) -> list[tuple]:
+    return [scenes[k:k + size] for k in range(0, len(scenes), size)] or [()]
+
+
+def lpt_makespan(costs: Iterable[float], workers: int) -> float:
+    """The largest load of ``workers`` when each cost, largest first, goes to the least
+    loaded worker (what a pool fed heaviest first does)."""
+    loads = [0.0] * max(1, int(workers))
+    heapq.heapify(loads)
+    for c in sorted(costs, reverse=True):
+        heapq.heappush(loads, heapq.heappop(loads) + c)
+    return max(loads)
+
+
+def _units(groups: dict, shared: list, per_scene: Sequence[str], pieces: int) -> list[Unit]:
+    size = max(1, -(-max(len(g) for g in groups.values()) // pieces))
+    units = []
+    for (tname, tkey), group in groups.items():
+        srcs = tuple(SceneSources(s.index, s.interferers) for s in group)
+        look = direction_key(group[0].look)
+        for ch in shared:
+            ch = ch if isinstance(ch, Channel) else Channel(ch, (look, ch))
+            units += [Unit(ch, tname, tkey, part) for part in _chunks(srcs, size)]
+        for s, src in zip(group, srcs):
+            units += [Unit(Channel(m, (s.index, m)), tname, tkey, (src,)) for m in per_scene]
+    return units
+
+
+def plan_units(scenes: Sequence, methods: Sequence[str], per_scene: Sequence[str], *,
+               workers: int = 1) -> list[Unit]:
+    """The units of a run, heaviest first (:attr:`Unit.cost`).
+
+    ``scenes``: :class:`sim.evaluate.plan.StudyScene` s; ``methods``: every method of the
+    run, ``per_scene`` those designed for each scene (FIR key ``(scene index, method)``;
+    the others ``(look key, method)``). With several ``workers`` the target groups are
+    split into :data:`SPLITS` pieces, whichever gives the shortest run
+    (:func:`lpt_makespan` of the units' costs): a split balances the end of a run but
+    repeats the target's render and analysis once more per piece.
+    """
+    groups: dict = {}
+    for s in scenes:
+        groups.setdefault((s.target, s.target_position), []).append(s)
+    shared = [Channel("input")] + [m for m in methods if m not in per_scene]
+    plans = [_units(groups, shared, per_scene, p) for p in (SPLITS if workers > 1 else (1,))]
+    units = min(plans, key=lambda u: lpt_makespan([x.cost for x in u], workers))
+    units.sort(key=lambda u: -u.cost)             # heaviest first: a balanced pool
+    return units
+
+
+def evaluate(inputs: EvalInputs, units: Sequence[Unit], executor, bar=None) -> dict:
+    """``{scene index: {column: value}}`` of every unit, run on ``executor``
+    (:class:`sim.evaluate.executor.Executor`); ``bar`` counts scene-channels."""
+    rows: dict = {}
+    for outcome in executor.map(score_unit, inputs, units):
+        if outcome.error is not None:
+            raise outcome.error
+        for sc in outcome.value:
+            rows.setdefault(sc.index, {}).update(sc.values)
+        if bar is not None:
+            bar.update(len(outcome.value))
+    return rows
+
+
+def scene_sources(scenes: Sequence) -> list[tuple]:
+    """Every (source name, position key) of ``scenes``, targets and interferers."""
+    out = []
+    for s in scenes:
+        out.append((s.target, s.target_position))
+        out += list(s.interferers)
+    return out
+
+
+def firs_of(designs: Mapping) -> dict:
+    """``{key: FIR (N, L)}`` of ``{key: DesignResult}``."""
+    return {k: d.fir for k, d in designs.items()}
