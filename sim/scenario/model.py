@@ -10,6 +10,7 @@ from sim.limits import MIN_FS_HZ
 from sim.scenario.checks import montecarlo_problems, scene_problems
 from sim.scenario.errors import Problems
 from sim.scenario.fields import METRICS, Section, sofa_sampling_rate, transcript_problem
+from sim.scenario.localization import LocalizationConfig
 from sim.scenario.montecarlo import MonteCarloConfig
 from sim.scenario.motion import MotionConfig, motion_problems
 from sim.scenario.robustness import RobustnessConfig
@@ -35,6 +36,7 @@ class Scenario(Section):
     beamformer: BeamformerConfig = Field(default_factory=BeamformerConfig)
     motion: MotionConfig | None = None
     robustness: RobustnessConfig | None = None
+    localization: LocalizationConfig | None = None
     metrics: list[Literal["fwsegsnr", "si_sdr", "pesq", "stoi", "asr"]] = Field(
         default_factory=lambda: ["fwsegsnr", "si_sdr"])
 

@@ -1,0 +1,1 @@
+"""Localisation and tracking of talkers with the head-mounted array (issue 21)."""

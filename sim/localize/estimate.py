@@ -1,0 +1,203 @@
+"""Direction-of-arrival estimates on the head: :func:`estimate_doa`, framewise
+:func:`estimate_doa_frames`.
+
+Methods (``METHODS``): ``srp_phat`` and ``music`` steer with the head's transfer
+functions (``head.transfer``); ``srp_phat_freefield`` and ``music_freefield`` are the
+same estimators steered with free-field delays of the same microphones (the head
+ignored), the baseline. The spectrum (:mod:`sim.localize.spectra`) is computed on the
+grid (default: the study's 2522-direction sphere grid, :func:`sim.geometry.sphere_grid`),
+its ``n_sources`` largest local maxima are found (:mod:`sim.localize.peaks`), and each is
+refined below the grid spacing (:mod:`sim.localize.refine`). Results are in the head
+frame.
+
+The steering vectors of the grid are remembered per head (:class:`SteeringCache`, held
+while the head object lives), so a tracker or a study localising many frames or scenes
+with the same head and band computes them once.
+"""
+
+from __future__ import annotations
+
+import numbers
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.geometry import Directions, sphere_grid
+from sim.localize.frames import DEFAULT_NFFT, check_band, spatial_covariances
+from sim.localize.peaks import peak_grid
+from sim.localize.refine import refine_peak
+from sim.localize.spectra import music_factors, music_spectrum, srp_factors, srp_spectrum
+from sim.localize.steering import SteeringCache, steering_vectors
+
+__all__ = ["METHODS", "Method", "FrameEstimates", "estimate_doa", "estimate_doa_frames",
+           "check_inputs", "steering_cache"]
+
+
+@dataclass(frozen=True)
+class Method:
+    """A localiser: its estimator, steering and what it is."""
+
+    name: str
+    estimator: str          # "srp_phat" or "music"
+    freefield: bool
+    description: str
+    colour: str             # matplotlib colour of the method in every localisation figure
+
+
+#: The localisers by name.
+METHODS = {m.name: m for m in (
+    Method("srp_phat", "srp_phat", False, "SRP-PHAT steered with the head's transfer "
+           "functions", "darkred"),
+    Method("music", "music", False, "broadband MUSIC with the head's transfer functions",
+           "navy"),
+    Method("srp_phat_freefield", "srp_phat", True, "SRP-PHAT with free-field delays",
+           "salmon"),
+    Method("music_freefield", "music", True, "broadband MUSIC with free-field delays",
+           "deepskyblue"),
+)}
+
+_CACHES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_DEFAULT_GRID: list = []
+
+
+@dataclass(frozen=True, eq=False)
+class FrameEstimates:
+    """Framewise estimates.
+
+    Attributes
+    ----------
+    times_s : ndarray (K,)
+        Centre of each analysis frame, s from the first sample.
+    directions : tuple of Directions
+        The ``n_sources`` peaks of each frame, strongest first, head frame.
+    power : ndarray (K, n_sources)
+        Spectrum at each peak (SRP-PHAT in [0, 1], MUSIC >= 1).
+    method : str
+    """
+
+    times_s: np.ndarray
+    directions: tuple
+    power: np.ndarray
+    method: str
+
+
+def steering_cache(head) -> SteeringCache:
+    """The :class:`SteeringCache` of ``head`` (created on first use)."""
+    try:
+        return _CACHES[head]
+    except KeyError:
+        cache = _CACHES[head] = SteeringCache(head)
+        return cache
+    except TypeError:                       # a head that cannot be weakly referenced
+        return SteeringCache(head)
+
+
+def _default_grid() -> Directions:
+    if not _DEFAULT_GRID:
+        _DEFAULT_GRID.append(sphere_grid(5.0))
+    return _DEFAULT_GRID[0]
+
+
+def check_inputs(signals, fs, head, n_sources, method, band_hz) -> tuple[np.ndarray, tuple]:
+    """The signals as (N, T) floats and the band; one clear ValueError per bad input."""
+    x = np.asarray(signals, dtype=float)
+    n_mics = int(head.n_mics)
+    if x.ndim != 2:
+        raise ValueError(f"signals must be (N, T) = (microphones, samples), got shape {x.shape}")
+    if x.shape[0] != n_mics:
+        what = "fewer" if x.shape[0] < n_mics else "more"
+        raise ValueError(f"signals have {x.shape[0]} channels, {what} than the head's "
+                         f"{n_mics} microphones; pass one row per microphone, (N, T) = "
+                         f"({n_mics}, samples)")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("signals must be finite (no NaN or inf)")
+    if isinstance(n_sources, bool) or not isinstance(n_sources, numbers.Integral) \
+            or not 1 <= n_sources < n_mics:
+        raise ValueError(f"n_sources must be an integer in [1, {n_mics - 1}] (fewer than "
+                         f"the head's {n_mics} microphones), got {n_sources!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if isinstance(fs, bool) or not isinstance(fs, numbers.Real) or not fs > 0:
+        raise ValueError(f"fs must be a positive sampling rate in Hz, got {fs!r}")
+    return x, check_band(band_hz, float(fs))
+
+
+def estimate_doa(signals, fs, head, n_sources: int = 1, method: str = "srp_phat",
+                 grid: Directions | None = None, band_hz=None, *, refine: bool = True,
+                 nfft: int = DEFAULT_NFFT) -> Directions:
+    """Directions of the ``n_sources`` strongest sources in ``signals``, head frame.
+
+    Parameters
+    ----------
+    signals : array_like, shape (N, T)
+        One row per microphone of ``head``.
+    fs : float
+        Sampling rate, Hz.
+    head : HeadModel
+    n_sources : int
+        Number of peaks returned, 1 <= n_sources < N.
+    method : str
+        One of :data:`METHODS`.
+    grid : Directions, optional
+        Search grid, head frame (default the 5-deg sphere grid, 2522 directions).
+    band_hz : (float, float), optional
+        Analysis band within (0, fs/2), Hz (default
+        :data:`sim.localize.frames.DEFAULT_BAND_HZ`).
+    refine : bool
+        Refine each peak below the grid spacing.
+    nfft : int
+        STFT length, samples.
+
+    Returns
+    -------
+    Directions
+        ``n_sources`` directions, strongest first.
+    """
+    est = estimate_doa_frames(signals, fs, head, n_sources, method, grid, band_hz,
+                              frame_s=None, refine=refine, nfft=nfft)
+    return est.directions[0]
+
+
+def estimate_doa_frames(signals, fs, head, n_sources: int = 1, method: str = "srp_phat",
+                        grid: Directions | None = None, band_hz=None, *,
+                        frame_s: float | None = 0.5, hop_s: float | None = 0.25,
+                        refine: bool = True, nfft: int = DEFAULT_NFFT) -> FrameEstimates:
+    """Estimates of every analysis frame (``frame_s`` long, every ``hop_s``; None: one
+    frame of the whole signal); other parameters as :func:`estimate_doa`."""
+    x, band = check_inputs(signals, fs, head, n_sources, method, band_hz)
+    m = METHODS[method]
+    grid = _default_grid() if grid is None else grid
+    pg = peak_grid(grid)
+    music = m.estimator == "music"
+    cov = spatial_covariances(x, fs, band, frame_s=frame_s, hop_s=hop_s, phat=not music,
+                              nfft=nfft)
+    factors = music_factors(cov.matrices, n_sources) if music else srp_factors(cov.matrices)
+    spectrum = music_spectrum if music else srp_spectrum
+    cache = steering_cache(head)
+    norm = "unit" if music else "phase"
+
+    def steer(dirs):
+        return cache.get(cov.freqs_hz, dirs, freefield=m.freefield, normalisation=norm)
+
+    values = spectrum(steer(grid), factors)                            # (K, M)
+    dirs, power = [], np.zeros((values.shape[0], n_sources))
+    for k, v in enumerate(values):
+        idx = pg.find_peaks(v, n_sources)
+        found = []
+        for j, i in enumerate(idx):
+            d, p = grid[int(i)], float(v[i])
+            if refine:
+                fk = factors[:, k:k + 1]
+                # lattices are new directions every time: not cached
+                d, p = refine_peak(
+                    lambda q, fk=fk: spectrum(steering_vectors(
+                        head, cov.freqs_hz, q, freefield=m.freefield, normalisation=norm),
+                        fk)[0],
+                    d, pg.spacing_rad, ring=pg.is_ring)
+            found.append(d)
+            power[k, j] = p
+        dirs.append(Directions(np.concatenate([d.phi for d in found]),
+                               np.concatenate([d.theta for d in found])))
+    return FrameEstimates(cov.times_s, tuple(dirs), power, method)
+

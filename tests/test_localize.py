@@ -1,0 +1,182 @@
+"""Localisation on the head (sim.localize): exact grid hits, MUSIC against the analytic
+projection, sub-grid refinement, the head-related margin over free field, framewise
+estimates, LOCATA's measures, bad inputs and the command line."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.geometry import Directions, ring_grid, sphere_grid
+from sim.head.sphere import default_head
+from sim.localize.estimate import METHODS, estimate_doa, estimate_doa_frames
+from sim.localize.measures import azimuth_error_deg, match_directions, ospa_deg
+from sim.localize.spectra import MUSIC_FLOOR, music_factors, music_spectrum
+from sim.localize.steering import steering_vectors
+
+FS = 16000
+HEAD = default_head()
+GRID = sphere_grid(5.0)
+
+
+def plane_wave(direction: Directions, seconds=1.0, seed=0, snr_db=None) -> np.ndarray:
+    """White noise arriving from ``direction`` through the head (circular convolution
+    with its transfer functions: an exact plane wave on every bin)."""
+    rng = np.random.default_rng(seed)
+    s = rng.standard_normal(int(seconds * FS))
+    f = np.fft.rfftfreq(s.size, 1 / FS)
+    h = HEAD.transfer(f, direction)[:, 0, :]
+    x = np.fft.irfft(np.fft.rfft(s)[:, None] * h, n=s.size, axis=0).T
+    if snr_db is not None:
+        p = np.mean(x ** 2) / 10 ** (snr_db / 10)
+        x = x + np.sqrt(p) * rng.standard_normal(x.shape)
+    return x
+
+
+@pytest.mark.parametrize("method", ["srp_phat", "music"])
+@pytest.mark.parametrize("index", [0, 37, 700, 1300, 2500])   # a pole, ring points
+def test_plane_wave_on_the_grid_is_found_exactly(method, index):
+    d = GRID[index]
+    est = estimate_doa(plane_wave(d), FS, HEAD, method=method, refine=False)
+    assert int(GRID.nearest(est)[0]) == index
+    np.testing.assert_allclose(est.vectors, d.vectors, atol=1e-12)
+    fine = estimate_doa(plane_wave(d), FS, HEAD, method=method)
+    assert np.rad2deg(fine.angle_to(d)[0, 0]) < 0.2     # the refinement stays on it
+
+
+def test_music_spectrum_peaks_at_a_rank_one_source():
+    """R(f) = a a^H + s^2 I: the principal eigenvector is a(d0)/|a|, so MUSIC's
+    projection is 1 - |a(d)^H a(d0)|^2 (unit-norm steering), zero at d0 only."""
+    freqs = np.linspace(300.0, 3500.0, 12)
+    steer = steering_vectors(HEAD, freqs, GRID, normalisation="unit")
+    i0 = 1234
+    a0 = steer[:, i0, :]
+    r = np.einsum("fn,fm->fnm", a0, a0.conj()) + 0.01 * np.eye(12)
+    p = music_spectrum(steer, music_factors(r[:, None], 1))[0]
+    assert int(np.argmax(p)) == i0
+    assert p[i0] > 0.1 / MUSIC_FLOOR
+    analytic = 1.0 / np.mean(1.0 - np.abs(np.einsum("fdn,fn->fd", steer.conj(), a0)) ** 2,
+                             axis=0)
+    off = np.arange(GRID.n) != i0
+    np.testing.assert_allclose(p[off], analytic[off], rtol=1e-8)
+
+
+def test_refinement_reaches_below_the_grid_spacing():
+    d = Directions.from_degrees(63.0, 81.5)        # 2.5 deg / 1.5 deg off the grid
+    x = plane_wave(d)
+    coarse = estimate_doa(x, FS, HEAD, refine=False)
+    fine = estimate_doa(x, FS, HEAD)
+    assert np.rad2deg(coarse.angle_to(d)[0, 0]) > 1.5
+    assert np.rad2deg(fine.angle_to(d)[0, 0]) < 0.2
+
+
+def test_ring_grid_search_stays_on_the_ring():
+    ring = ring_grid(90.0, 5.0)
+    d = Directions.from_degrees(122.0, 90.0)
+    est = estimate_doa(plane_wave(d), FS, HEAD, grid=ring)
+    np.testing.assert_allclose(est.theta_deg, 90.0, atol=1e-9)
+    assert azimuth_error_deg(122.0, est.azimuth_deg[0]) < 0.2
+
+
+# Directions for the head-vs-free-field margin: horizontal and elevated, front and back.
+_MARGIN_DIRS = Directions.from_degrees([20, 75, 140, 200, 260, 320, 100, 250],
+                                       [90, 60, 100, 75, 120, 90, 40, 140])
+
+
+@pytest.mark.parametrize("estimator", ["srp_phat", "music"])
+def test_head_related_beats_free_field_on_the_head(estimator):
+    """The free-field steering ignores the head's diffraction (1.5x the free-field phase
+    at low frequencies, shadowing): on the head it is biased, the head-related one not.
+    Measured (8 directions, 0 dB SNR white noise, mean error): srp_phat 0.13 vs 2.81
+    deg, music 0.06 vs 2.50 deg."""
+    err = {}
+    for ff in (False, True):
+        name = estimator + ("_freefield" if ff else "")
+        e = [np.rad2deg(estimate_doa(plane_wave(_MARGIN_DIRS[i], seed=i, snr_db=0.0), FS,
+                                     HEAD, method=name).angle_to(_MARGIN_DIRS[i])[0, 0])
+             for i in range(_MARGIN_DIRS.n)]
+        err[ff] = float(np.mean(e))
+    assert err[False] < 0.3
+    assert err[True] > err[False] + 2.0
+
+
+@pytest.mark.parametrize("method, tol_deg", [("music", 0.2), ("srp_phat", 3.5)])
+def test_two_plane_waves_are_both_found(method, tol_deg):
+    """MUSIC separates the two subspaces exactly (measured 0.0 deg); SRP-PHAT's weaker
+    peak sits on the other source's sidelobes (measured 2.8 deg off)."""
+    d = Directions.from_degrees([40.0, 150.0], [90.0, 70.0])
+    x = plane_wave(d[0], seed=1) + plane_wave(d[1], seed=2)
+    est = estimate_doa(x, FS, HEAD, n_sources=2, method=method)
+    m = match_directions(d.vectors, est.vectors, 10.0)
+    assert len(m.pairs) == 2 and m.error_deg.max() < tol_deg
+
+
+def test_framewise_estimates_follow_a_switch():
+    d = Directions.from_degrees([45.0, 135.0], [90.0, 90.0])
+    x = np.concatenate([plane_wave(d[0], 1.0, 3), plane_wave(d[1], 1.0, 4)], axis=1)
+    est = estimate_doa_frames(x, FS, HEAD, frame_s=0.25, hop_s=0.25)
+    az = np.array([e.azimuth_deg[0] for e in est.directions])
+    early, late = est.times_s < 0.85, est.times_s > 1.15
+    assert np.all(azimuth_error_deg(45.0, az[early]) < 0.5)
+    assert np.all(azimuth_error_deg(135.0, az[late]) < 0.5)
+    assert est.power.shape == (len(est.directions), 1)
+
+
+def test_bad_inputs_get_one_clear_line():
+    x = plane_wave(GRID[100], 0.5)
+    with pytest.raises(ValueError, match=r"signals have 11 channels, fewer than the head's "
+                       r"12 microphones"):
+        estimate_doa(x[:11], FS, HEAD)
+    with pytest.raises(ValueError, match=r"n_sources must be an integer in \[1, 11\]"):
+        estimate_doa(x, FS, HEAD, n_sources=12)
+    with pytest.raises(ValueError, match=r"band_hz must satisfy 0 < low < high < fs/2 = "
+                       r"8000 Hz, got \(100, 9000\) Hz"):
+        estimate_doa(x, FS, HEAD, band_hz=(100.0, 9000.0))
+    with pytest.raises(ValueError, match=r"band_hz must satisfy"):
+        estimate_doa(x, FS, HEAD, band_hz=(0.0, 1000.0))
+    with pytest.raises(ValueError, match="method must be one of"):
+        estimate_doa(x, FS, HEAD, method="beamscan")
+    for msg in (str(e) for e in _errors(x)):
+        assert "\n" not in msg
+
+
+def _errors(x):
+    out = []
+    for kw in (dict(n_sources=0), dict(band_hz=(3000.0, 2000.0)), dict(method="x")):
+        try:
+            estimate_doa(x, FS, HEAD, **kw)
+        except ValueError as exc:
+            out.append(exc)
+    assert len(out) == 3
+    return out
+
+
+def test_methods_have_distinct_colours():
+    assert len({m.colour for m in METHODS.values()}) == len(METHODS)
+
+
+def test_ospa_against_hand_values():
+    u = Directions.from_degrees([0.0, 90.0], [90.0, 90.0]).vectors
+    v = Directions.from_degrees([10.0], [90.0]).vectors
+    assert ospa_deg(u[:0], u[:0]) == 0.0
+    assert ospa_deg(u, u[:0], cutoff_deg=30.0) == 30.0
+    np.testing.assert_allclose(ospa_deg(u[:1], v), 10.0, atol=1e-9)
+    # one matched at 10 deg, one missing: (10 + 30) / 2
+    np.testing.assert_allclose(ospa_deg(u, v, 30.0, 1.0), 20.0, atol=1e-9)
+    # order 2: sqrt((10^2 + 30^2) / 2)
+    np.testing.assert_allclose(ospa_deg(u, v, 30.0, 2.0), np.sqrt(500.0), atol=1e-9)
+    # a match beyond the cut-off counts c
+    far = Directions.from_degrees([80.0], [90.0]).vectors
+    np.testing.assert_allclose(ospa_deg(u[:1], far, 30.0), 30.0, atol=1e-9)
+
+
+def test_match_directions_gate_and_assignment():
+    t = Directions.from_degrees([0.0, 90.0], [90.0, 90.0]).vectors
+    e = Directions.from_degrees([85.0, 3.0, 200.0], [90.0, 90.0, 90.0]).vectors
+    m = match_directions(t, e, 20.0)
+    assert sorted(m.pairs) == [(0, 1), (1, 0)]
+    np.testing.assert_allclose(sorted(m.error_deg), [3.0, 5.0], atol=1e-9)
+    assert m.missed == [] and m.false == [2]
+    m = match_directions(t, e[2:], 20.0)
+    assert m.pairs == [] and m.missed == [0, 1] and m.false == [0]
+    np.testing.assert_allclose(azimuth_error_deg([350.0, 10.0], [10.0, 350.0]), [20.0, 20.0])
