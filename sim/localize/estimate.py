@@ -20,6 +20,7 @@ from __future__ import annotations
 import numbers
 import weakref
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -58,7 +59,6 @@ METHODS = {m.name: m for m in (
 )}
 
 _CACHES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-_DEFAULT_GRID: list = []
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,10 +93,9 @@ def steering_cache(head) -> SteeringCache:
         return SteeringCache(head)
 
 
+@lru_cache(maxsize=1)
 def _default_grid() -> Directions:
-    if not _DEFAULT_GRID:
-        _DEFAULT_GRID.append(sphere_grid(5.0))
-    return _DEFAULT_GRID[0]
+    return sphere_grid(5.0)
 
 
 def check_inputs(signals, fs, head, n_sources, method, band_hz) -> tuple[np.ndarray, tuple]:

@@ -1,0 +1,111 @@
+"""LOCATA-style tasks (sim.localize.tasks, python -m sim.localize): the six tasks'
+scenarios, one short task end to end, the command line's one-line errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from sim.localize.__main__ import main
+from sim.scenario import ScenarioError, load_scenario, parse_scenario
+from sim.localize.tasks import task_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+TASKS = ROOT / "scenarios" / "locata_tasks.yaml"
+
+
+def test_the_six_tasks_pose_what_locata_poses():
+    sc = load_scenario(TASKS)
+    tasks = {t.task: t for t in sc.localization.tasks}
+    assert sorted(tasks) == [1, 2, 3, 4, 5, 6]
+    for k, t in tasks.items():
+        sub = task_scenario(sc, t)
+        assert [s.name for s in sub.sources] == t.sources
+        assert sub.sources[0].role == "target"
+        several = k in (2, 4, 6)
+        assert len(t.sources) == (2 if several else 1)
+        if k in (1, 2):
+            assert sub.motion is None
+        else:
+            assert sorted(sub.motion.sources) == sorted(t.sources)
+            moving_head = k in (5, 6)
+            assert (sub.motion.head.yaw_deg != 0.0) == moving_head
+            sub.scene(0)                      # the subset still expands to a scene
+
+
+def test_unknown_task_source_is_one_line():
+    d = yaml.safe_load(TASKS.read_text())
+    d["localization"]["tasks"] = [{"task": 1, "sources": ["nobody"]}]
+    sc = parse_scenario(d)
+    with pytest.raises(ScenarioError, match=r"localization\.tasks\.0\.sources: no source "
+                       r"named 'nobody' \(sources: talker1, talker2\)"):
+        task_scenario(sc, sc.localization.tasks[0])
+
+
+def test_section_refuses_bad_values():
+    d = yaml.safe_load(TASKS.read_text())
+    d["localization"]["tasks"].append({"task": 1, "sources": ["talker1"]})
+    d["localization"]["frame_s"] = 9.0
+    d["localization"]["methods"] = ["srp_phat", "beamscan"]
+    with pytest.raises(ScenarioError) as exc:
+        parse_scenario(d)
+    msg = str(exc.value)
+    assert "localization.methods" in msg
+    d["localization"]["methods"] = ["srp_phat"]
+    with pytest.raises(ScenarioError, match=r"task 1 is listed twice"):
+        parse_scenario(d)
+
+
+def _short_yaml(tmp_path, **loc) -> Path:
+    d = yaml.safe_load(TASKS.read_text())
+    d["localization"].update(dict(duration_s=1.5, methods=["srp_phat", "srp_phat_freefield"]),
+                             **loc)
+    p = tmp_path / "locata_tasks.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return p
+
+
+def test_one_task_end_to_end(tmp_path, capsys):
+    """Task 1 on 1.5 s: the files, their columns, and a talker found within a few
+    degrees in every active frame (measured 0.5-0.9 deg mean on 4 s, table in
+    docs/measurements.md)."""
+    out = tmp_path / "out"
+    assert main(["tasks", str(_short_yaml(tmp_path)), "--task", "1", "--out", str(out)]) == 0
+    doa = pd.read_csv(out / "task1" / "doa.csv")
+    for col in ("task", "scene", "frame_s", "source", "true_azimuth_deg", "true_theta_deg",
+                "est_azimuth_deg", "est_theta_deg", "error_deg", "method"):
+        assert col in doa.columns
+    trk = pd.read_csv(out / "task1" / "tracking.csv")
+    assert {"track_id", "ospa_deg", "azimuth_deg", "theta_deg"} <= set(trk.columns)
+    table = pd.read_csv(out / "table.csv")
+    assert list(table.method) == ["srp_phat", "srp_phat_freefield"]
+    hits = doa[(doa.method == "srp_phat") & (doa.detection == "hit")]
+    assert len(hits) >= 3 and hits.error_deg.max() < 3.0
+    np.testing.assert_allclose(hits.true_azimuth_deg, 60.0, atol=1e-6)
+    assert (out / "task1" / "doa.png").stat().st_size > 10_000
+    assert "task 1: wrote" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["tasks", str(TASKS), "--task", "9", "--out", "{tmp}"], "--task 9: "),
+    (["tasks", str(TASKS), "--out", "/proc/forbidden"], "--out /proc/forbidden cannot be "
+     "written"),
+    (["tasks", str(ROOT / "scenarios" / "two_speaker.yaml"), "--out", "{tmp}"],
+     "has no 'localization' section"),
+    (["scenes", str(ROOT / "scenarios" / "two_speaker.yaml"), "--scene", "84", "--out",
+      "{tmp}"], "--scene 84 is out of range"),
+    (["scenes", str(ROOT / "scenarios" / "two_speaker.yaml"), "--duration", "0", "--out",
+      "{tmp}"], "--duration must lie in (0, 60] s"),
+    (["scenes", str(TASKS), "--out", "{tmp}"], "needs a 'study' grid"),
+    (["tasks"], "the following arguments are required"),
+])
+def test_cli_errors_are_one_line(argv, message, tmp_path, capsys):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("sim.localize: error: ")
+    assert message in err[0]
