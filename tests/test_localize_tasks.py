@@ -109,3 +109,27 @@ def test_cli_errors_are_one_line(argv, message, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("sim.localize: error: ")
     assert message in err[0]
+
+
+def test_ctrl_c_is_130_and_names_the_finished_work(tmp_path, capsys, monkeypatch):
+    import sim.localize.__main__ as cli
+
+    def interrupted(*_a, **_k):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli, "render_task", interrupted)
+    assert main(["tasks", str(TASKS), "--task", "1", "--out", str(tmp_path)]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["sim.localize: interrupted; no task finished"]
+
+
+def test_every_option_states_its_default():
+    from sim.localize.__main__ import _parser
+
+    parser = _parser()
+    subs = [a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction"]
+    for sub in subs[0].choices.values():
+        for action in sub._actions:
+            if not action.option_strings or "-h" in action.option_strings:
+                continue
+            text = sub._get_formatter()._get_help_string(action) or ""
+            assert "default" in text.lower() or "required" in text.lower(), action.help

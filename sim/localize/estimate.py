@@ -24,6 +24,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from sim.checks import check_memory
 from sim.geometry import Directions, sphere_grid
 from sim.localize.frames import DEFAULT_NFFT, check_band, spatial_covariances
 from sim.localize.peaks import peak_grid
@@ -122,6 +123,16 @@ def check_inputs(signals, fs, head, n_sources, method, band_hz) -> tuple[np.ndar
     return x, check_band(band_hz, float(fs))
 
 
+def _check_memory(shape, fs, band, n_dirs, frame_s, hop_s, nfft) -> None:
+    """Refuse a run whose covariances, steering vectors and spectra exceed memory."""
+    n, t = shape
+    n_bins = (band[1] - band[0]) * nfft / fs + 1
+    n_frames = 1 if frame_s is None else max(1.0, t / (fs * (hop_s or frame_s)))
+    nbytes = 16 * n_bins * (n_frames * n * n * 2 + n_dirs * n) + 16 * n_dirs * n_frames * n
+    check_memory(nbytes, f"localising {n_frames:.0f} frames on {n_dirs} directions",
+                 "pass a shorter signal, a longer hop_s, a coarser grid or a narrower band")
+
+
 def estimate_doa(signals, fs, head, n_sources: int = 1, method: str = "srp_phat",
                  grid: Directions | None = None, band_hz=None, *, refine: bool = True,
                  nfft: int = DEFAULT_NFFT) -> Directions:
@@ -169,6 +180,7 @@ def estimate_doa_frames(signals, fs, head, n_sources: int = 1, method: str = "sr
     grid = _default_grid() if grid is None else grid
     pg = peak_grid(grid)
     music = m.estimator == "music"
+    _check_memory(x.shape, fs, band, grid.n, frame_s, hop_s, nfft)
     cov = spatial_covariances(x, fs, band, frame_s=frame_s, hop_s=hop_s, phat=not music,
                               nfft=nfft)
     factors = music_factors(cov.matrices, n_sources) if music else srp_factors(cov.matrices)
