@@ -136,6 +136,8 @@ def test_bad_inputs_get_one_clear_line():
         estimate_doa(x, FS, HEAD, band_hz=(0.0, 1000.0))
     with pytest.raises(ValueError, match="method must be one of"):
         estimate_doa(x, FS, HEAD, method="beamscan")
+    with pytest.raises(ValueError, match="vote_frame_s must be finite and > 0 s"):
+        estimate_doa(x, FS, HEAD, vote_frame_s=-0.1)
     for msg in (str(e) for e in _errors(x)):
         assert "\n" not in msg
 
@@ -180,3 +182,55 @@ def test_match_directions_gate_and_assignment():
     m = match_directions(t, e[2:], 20.0)
     assert m.pairs == [] and m.missed == [0, 1] and m.false == [0]
     np.testing.assert_allclose(azimuth_error_deg([350.0, 10.0], [10.0, 350.0]), [20.0, 20.0])
+
+
+def test_srp_rank_truncation_is_exact_for_few_snapshots():
+    """An analysis frame of S = 4 < N STFT frames has a rank-S covariance: keeping S
+    eigenpairs gives the full spectrum (to rounding)."""
+    from sim.localize.frames import spatial_covariances
+    from sim.localize.spectra import srp_factors, srp_spectrum
+
+    x = plane_wave(GRID[700], 0.5, seed=5) + plane_wave(GRID[1500], 0.5, seed=6)
+    cov = spatial_covariances(x, FS, (300.0, 3000.0), frame_s=0.064, hop_s=0.064, phat=True)
+    assert cov.snapshots == 4
+    steer = steering_vectors(HEAD, cov.freqs_hz, GRID, normalisation="phase")
+    full = srp_spectrum(steer, srp_factors(cov.matrices))
+    cut = srp_spectrum(steer, srp_factors(cov.matrices, cov.snapshots))
+    np.testing.assert_allclose(cut, full, rtol=1e-9, atol=1e-12)
+
+
+def test_vote_modes_find_two_clusters():
+    """Four votes +-1 deg about each of two directions 12 deg apart, weights 6 and 4:
+    the mean shift lands on each centre (measured 0.0004 deg off: the offsets are only
+    nearly symmetric on the sphere), the heavier cluster first."""
+    from sim.localize.votes import vote_modes
+
+    centres = Directions.from_degrees([100.0, 112.0], [85.0, 85.0])
+    votes, weights = [], []
+    for c, n in ((0, 6), (1, 4)):
+        az, th = centres.azimuth_deg[c], centres.theta_deg[c]
+        for daz, dth in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            votes.append(Directions.from_degrees(az + daz / np.sin(np.deg2rad(th)),
+                                                 th + dth).vectors[0])
+            weights.append(float(n))
+    d, dens = vote_modes(np.array(votes), np.array(weights), GRID, 2)
+    assert dens[0] > dens[1]
+    np.testing.assert_allclose(np.rad2deg(np.diag(d.angle_to(centres))), 0.0, atol=0.002)
+
+
+@pytest.mark.parametrize("method", ["srp_phat", "music"])
+def test_votes_resolve_two_close_alternating_talkers(method):
+    """Two white-noise talkers 15 deg apart taking turns every 0.25 s (10 dB SNR): one
+    spectrum of the whole signal merges them for SRP-PHAT (measured 90.7 deg off), the
+    votes of 64 ms frames find both (measured 0.17 deg for both methods)."""
+    d = Directions.from_degrees([80.0, 95.0], [90.0, 90.0])
+    a = plane_wave(d[0], 2.0, 7, snr_db=10)
+    b = plane_wave(d[1], 2.0, 8, snr_db=10)
+    on = (np.arange(a.shape[1]) // (FS // 4)) % 2 == 0
+    x = a * on + b * ~on
+    est = estimate_doa(x, FS, HEAD, 2, method, vote_frame_s=0.064)
+    m = match_directions(d.vectors, est.vectors, 180.0)
+    assert m.error_deg.max() < 0.5
+    if method == "srp_phat":
+        peaks = estimate_doa(x, FS, HEAD, 2, method)
+        assert match_directions(d.vectors, peaks.vectors, 180.0).error_deg.max() > 30.0

@@ -13,7 +13,8 @@ against the truth) and ``table.csv``; ``DIR/table.csv`` holds the table of every
 run (per task and method: errors, detection rates, OSPA).
 
 ``scenes`` localises scenes of a study scenario (all, or those given): the target's
-reverberant image alone (one source) and the mixture (two), every method;
+reverberant image alone (one source) and the mixture (two; ``--vote-frame S``: from the
+votes of S-s frames), every method;
 ``DIR/doa_scenes.csv`` per scene and method, ``DIR/counts.csv`` (scenes with the target
 alone within 5 deg and both talkers within 10 deg).
 
@@ -56,6 +57,9 @@ def _parser() -> Parser:
                    help="seconds of speech localised (default 4)")
     s.add_argument("--method", nargs="+", default=list(METHODS), choices=list(METHODS),
                    help="localisers (default: all)")
+    s.add_argument("--vote-frame", type=float, default=None, metavar="S",
+                   help="localise the mixture from the votes of frames S s long "
+                   "(estimate_doa's vote_frame_s; default: off, the strongest peaks)")
     return p
 
 
@@ -101,6 +105,9 @@ def _tasks(args) -> int:
 
 
 def _scenes(args) -> int:
+    if args.vote_frame is not None and not 0 < args.vote_frame <= args.duration / 2:
+        raise ValueError(f"--vote-frame must lie in (0, duration / 2 = "
+                         f"{args.duration / 2:g}] s, got {args.vote_frame:g}")
     if not 0 < args.duration <= _MAX_DURATION_S:
         raise ValueError(f"--duration must lie in (0, {_MAX_DURATION_S:g}] s, got "
                          f"{args.duration:g}")
@@ -120,7 +127,7 @@ def _scenes(args) -> int:
     try:
         for k in dict.fromkeys(wanted):
             rows += localise_scene(sc, k, args.method, duration_s=args.duration, head=head,
-                                   room=room)
+                                   room=room, vote_frame_s=args.vote_frame)
     except KeyboardInterrupt:
         raise Interrupted("no file written (the table is written at the end)") from None
     table = pd.DataFrame(rows)

@@ -24,13 +24,14 @@ from functools import lru_cache
 
 import numpy as np
 
-from sim.checks import check_memory
+from sim.checks import check_memory, positive_number
 from sim.geometry import Directions, sphere_grid
 from sim.localize.frames import DEFAULT_NFFT, check_band, spatial_covariances
 from sim.localize.peaks import peak_grid
 from sim.localize.refine import refine_peak
 from sim.localize.spectra import music_factors, music_spectrum, srp_factors, srp_spectrum
 from sim.localize.steering import SteeringCache, steering_vectors
+from sim.localize.votes import vote_modes
 
 __all__ = ["METHODS", "Method", "FrameEstimates", "estimate_doa", "estimate_doa_frames",
            "check_inputs", "steering_cache"]
@@ -135,7 +136,7 @@ def _check_memory(shape, fs, band, n_dirs, frame_s, hop_s, nfft) -> None:
 
 def estimate_doa(signals, fs, head, n_sources: int = 1, method: str = "srp_phat",
                  grid: Directions | None = None, band_hz=None, *, refine: bool = True,
-                 nfft: int = DEFAULT_NFFT) -> Directions:
+                 nfft: int = DEFAULT_NFFT, vote_frame_s: float | None = None) -> Directions:
     """Directions of the ``n_sources`` strongest sources in ``signals``, head frame.
 
     Parameters
@@ -158,15 +159,32 @@ def estimate_doa(signals, fs, head, n_sources: int = 1, method: str = "srp_phat"
         Refine each peak below the grid spacing.
     nfft : int
         STFT length, samples.
+    vote_frame_s : float, optional
+        None: the ``n_sources`` strongest peaks of one spectrum of the whole signal. A
+        length in s: the strongest direction of every frame that long (half
+        overlapping) is a vote, and the ``n_sources`` modes of the votes are returned
+        (:mod:`sim.localize.votes`; resolves talkers closer than the array's beam
+        width when each dominates some frames, as speech does).
 
     Returns
     -------
     Directions
         ``n_sources`` directions, strongest first.
     """
-    est = estimate_doa_frames(signals, fs, head, n_sources, method, grid, band_hz,
-                              frame_s=None, refine=refine, nfft=nfft)
-    return est.directions[0]
+    if vote_frame_s is None:
+        est = estimate_doa_frames(signals, fs, head, n_sources, method, grid, band_hz,
+                                  frame_s=None, refine=refine, nfft=nfft)
+        return est.directions[0]
+    check_inputs(signals, fs, head, n_sources, method, band_hz)
+    positive_number(vote_frame_s, "vote_frame_s", "s")
+    est = estimate_doa_frames(signals, fs, head, 1, method, grid, band_hz,
+                              frame_s=vote_frame_s, hop_s=vote_frame_s / 2, refine=refine,
+                              nfft=nfft)
+    p = est.power[:, 0]
+    # a frame's weight: the share of its power the peak's steering explains, in [0, 1]
+    weight = 1.0 - 1.0 / p if METHODS[method].estimator == "music" else p
+    votes = np.array([d.vectors[0] for d in est.directions])
+    return vote_modes(votes, weight, _default_grid() if grid is None else grid, n_sources)[0]
 
 
 def estimate_doa_frames(signals, fs, head, n_sources: int = 1, method: str = "srp_phat",
@@ -183,7 +201,8 @@ def estimate_doa_frames(signals, fs, head, n_sources: int = 1, method: str = "sr
     _check_memory(x.shape, fs, band, grid.n, frame_s, hop_s, nfft)
     cov = spatial_covariances(x, fs, band, frame_s=frame_s, hop_s=hop_s, phat=not music,
                               nfft=nfft)
-    factors = music_factors(cov.matrices, n_sources) if music else srp_factors(cov.matrices)
+    factors = music_factors(cov.matrices, n_sources) if music else \
+        srp_factors(cov.matrices, min(x.shape[0], cov.snapshots))
     spectrum = music_spectrum if music else srp_spectrum
     cache = steering_cache(head)
     norm = "unit" if music else "phase"

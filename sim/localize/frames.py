@@ -46,11 +46,14 @@ class SpatialCovariances:
         Centre of each analysis frame, s from the first sample.
     matrices : ndarray (F, K, N, N), complex
         ``R(f)`` of each analysis frame.
+    snapshots : int
+        STFT frames averaged in each matrix (its rank is at most this).
     """
 
     freqs_hz: np.ndarray
     times_s: np.ndarray
     matrices: np.ndarray
+    snapshots: int
 
 
 def check_band(band_hz, fs: float) -> tuple[float, float]:
@@ -122,4 +125,4 @@ def spatial_covariances(signals, fs: float, band_hz=None, *, frame_s: float | No
     mats = np.stack([np.einsum("fsn,fsm->fnm", z[:, s:s + per], z[:, s:s + per].conj())
                      / per for s in starts], axis=1)
     centres = np.array([t[s:s + per].mean() for s in starts])
-    return SpatialCovariances(f[keep], centres, mats)
+    return SpatialCovariances(f[keep], centres, mats, int(per))

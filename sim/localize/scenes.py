@@ -6,8 +6,9 @@ method localises
 
 * the target alone: the first ``duration_s`` of the target's reverberant image, one
   source; the error is the great-circle angle to the target's direction;
-* both talkers: the first ``duration_s`` of the mixture, two sources, assigned to the
-  target and the interferer one-to-one (Hungarian, no gate); the errors of both.
+* both talkers: the first ``duration_s`` of the mixture, two sources (the two strongest
+  peaks, or the two modes of short-frame votes), assigned to the target and the
+  interferer one-to-one (Hungarian, no gate); the errors of both.
 
 The head's transfer functions are those of the scenario's head (the one the room
 renders with), so head-related methods see no model mismatch; the free-field methods
@@ -28,9 +29,11 @@ __all__ = ["localise_scene", "scene_counts"]
 
 
 def localise_scene(scenario, index: int, methods, *, duration_s: float = 4.0,
-                   band_hz=None, head=None, room=None) -> list[dict]:
+                   band_hz=None, head=None, room=None, vote_frame_s: float | None = None
+                   ) -> list[dict]:
     """Rows (one per method) of scene ``index``: errors in deg of the target alone
-    (``target_alone_error_deg``) and of both talkers in the mixture."""
+    (``target_alone_error_deg``) and of both talkers in the mixture (``vote_frame_s``:
+    see :func:`sim.localize.estimate.estimate_doa`)."""
     head = build_head(scenario) if head is None else head
     room = build_room(scenario, head) if room is None else room
     scene = scenario.scene(index)
@@ -44,7 +47,8 @@ def localise_scene(scenario, index: int, methods, *, duration_s: float = 4.0,
     for method in methods:
         alone = estimate_doa(mix.images[names[target]][:, :n], scenario.fs, head, 1, method,
                              grid, band_hz)
-        both = estimate_doa(mix.mixture[:, :n], scenario.fs, head, 2, method, grid, band_hz)
+        both = estimate_doa(mix.mixture[:, :n], scenario.fs, head, 2, method, grid, band_hz,
+                            vote_frame_s=vote_frame_s)
         m = match_directions(truth, both.vectors, 180.0)
         err = dict(zip((names[r] for r, _ in m.pairs), m.error_deg))
         rows.append(dict(scene=index, label=scene.label, method=method,

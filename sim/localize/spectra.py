@@ -34,10 +34,16 @@ __all__ = ["srp_factors", "music_factors", "projected_power", "srp_spectrum",
 MUSIC_FLOOR = 1e-12
 
 
-def srp_factors(matrices: np.ndarray) -> np.ndarray:
-    """Factors ``L`` with ``R = L L^H`` of PSD matrices (F, K, N, N) -> (F, K, N, N)."""
+def srp_factors(matrices: np.ndarray, rank: int | None = None) -> np.ndarray:
+    """Factors ``L`` with ``R = L L^H`` of PSD matrices (F, K, N, N) -> (F, K, N, r).
+
+    ``rank``: keep the ``r`` largest eigenpairs (default all N). A covariance averaged
+    over S < N snapshots has rank S, so ``rank = S`` drops only zero eigenvalues (the
+    result is exact) and the spectrum costs S/N of the full one.
+    """
     w, v = np.linalg.eigh(matrices)
-    return v * np.sqrt(np.clip(w, 0.0, None))[..., None, :]
+    r = matrices.shape[-1] if rank is None else int(rank)
+    return v[..., -r:] * np.sqrt(np.clip(w[..., -r:], 0.0, None))[..., None, :]
 
 
 def music_factors(matrices: np.ndarray, n_sources: int) -> np.ndarray:
