@@ -101,6 +101,8 @@ def test_one_task_end_to_end(tmp_path, capsys):
     (["scenes", str(ROOT / "scenarios" / "two_speaker.yaml"), "--duration", "0", "--out",
       "{tmp}"], "--duration must lie in (0, 60] s"),
     (["scenes", str(TASKS), "--out", "{tmp}"], "needs a 'study' grid"),
+    (["scenes", str(ROOT / "scenarios" / "two_speaker.yaml"), "--vote-frame", "5", "--out",
+      "{tmp}"], "--vote-frame must lie in (0, duration / 2 = 2] s, got 5"),
     (["tasks"], "the following arguments are required"),
 ])
 def test_cli_errors_are_one_line(argv, message, tmp_path, capsys):

@@ -24,6 +24,7 @@ Exit status 0, 2 (bad input; one line naming it), 130 (Ctrl-C) or 1 (a bug).
 from __future__ import annotations
 
 import sys
+
 import pandas as pd
 
 from sim.checks import writable_dir
@@ -105,12 +106,12 @@ def _tasks(args) -> int:
 
 
 def _scenes(args) -> int:
-    if args.vote_frame is not None and not 0 < args.vote_frame <= args.duration / 2:
-        raise ValueError(f"--vote-frame must lie in (0, duration / 2 = "
-                         f"{args.duration / 2:g}] s, got {args.vote_frame:g}")
     if not 0 < args.duration <= _MAX_DURATION_S:
         raise ValueError(f"--duration must lie in (0, {_MAX_DURATION_S:g}] s, got "
                          f"{args.duration:g}")
+    if args.vote_frame is not None and not 0 < args.vote_frame <= args.duration / 2:
+        raise ValueError(f"--vote-frame must lie in (0, duration / 2 = "
+                         f"{args.duration / 2:g}] s, got {args.vote_frame:g}")
     sc = load_scenario(args.scenario)
     n = sc.n_scenes
     if sc.study is None or n < 1:
