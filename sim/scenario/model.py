@@ -10,6 +10,7 @@ from sim.plugins import import_plugins, resolve_plugin
 from sim.scenario.checks import montecarlo_problems, scene_problems
 from sim.scenario.errors import Problems, ScenarioError, short
 from sim.scenario.fields import Section, base_dir, sofa_sampling_rate, transcript_problem
+from sim.scenario.localization import LocalizationConfig
 from sim.scenario.montecarlo import MonteCarloConfig
 from sim.scenario.motion import MotionConfig, motion_problems
 from sim.scenario.robustness import RobustnessConfig
@@ -37,6 +38,7 @@ class Scenario(Section):
     beamformer: BeamformerConfig = Field(default_factory=BeamformerConfig)
     motion: MotionConfig | None = None
     robustness: RobustnessConfig | None = None
+    localization: LocalizationConfig | None = None
     metrics: list[str] = Field(default_factory=lambda: ["fwsegsnr", "si_sdr"])
 
     _path: str | None = PrivateAttr(None)
