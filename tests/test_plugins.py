@@ -288,7 +288,7 @@ def test_plugin_problems_are_one_line_exit_2_before_any_work(tmp_path, old, new,
 
 def test_cached_design_refreshed_when_the_plugin_code_changes(tmp_path, clean_registries):
     from sim.cache import Cache
-    from sim.study.designs import design_cached
+    from sim.evaluate.designs import design_cached
 
     path = _plugin(tmp_path)
     plugins.import_plugins([str(path)])
