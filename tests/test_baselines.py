@@ -38,9 +38,14 @@ def test_fixed_methods_through_the_registry(head, method):
     f = FREQS[::32]
     w = design_weights(method, head, f, LOOK)
     assert w.shape == (f.size, head.n_mics) and np.all(np.isfinite(w))
-    if method != "rlsfi_2d_freefield":                       # designed for another model
-        np.testing.assert_allclose(np.sum(look_transfer(head, f, LOOK) * w, axis=1), 1.0,
-                                   atol=1e-12)
+    response = np.sum(look_transfer(head, f, LOOK) * w, axis=1)
+    if method.startswith("rlsfip_"):
+        # A polynomial design is distortionless at its prototypes only; between them its
+        # error is bounded by the design's target (measured at most 0.26 dB over the whole
+        # band, docs/measurements.md), and (90, 90) deg is not a prototype.
+        assert np.max(np.abs(20 * np.log10(np.abs(response)))) < 0.3
+    elif method != "rlsfi_2d_freefield":                     # designed for another model
+        np.testing.assert_allclose(response, 1.0, atol=1e-12)
 
 
 def test_das_on_a_free_field_array_has_wng_10_log_n(head):
