@@ -419,3 +419,90 @@ def test_si_sdr_reference_equals_si_sdr():
         assert ref.score(est) == pytest.approx(si_sdr(s, est), abs=1e-9)
     with pytest.raises(ValueError, match="same length"):
         ref.score(s[:-1])
+
+
+# ---------------------------------------------------------------------------
+# float32 fast path and the shared input check
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("seed", [0, 2])
+@pytest.mark.parametrize("snr_db", [30.0, 0.0])
+def test_fwsegsnr_float32_close_to_float64(seed, snr_db):
+    # float32 STFT and band filtering, float64 frame SNRs. Measured on these signals
+    # (seeds 0..2, SNR -5..30 dB): frames differ by <= 3.1e-3 dB, means by <= 1.6e-5 dB
+    # (a frame's error is relative to that frame's own spectrum, so it does not grow
+    # with the signal's length; docs/measurements.md has the study's figures).
+    clean = speech_like(FS, 2.0, seed=seed)
+    y = add_white_noise(clean, snr_db, seed=seed + 5)
+    ref64 = FwSegSnrReference(clean, FS)
+    ref32 = FwSegSnrReference(clean.astype(np.float32), FS, dtype=np.float32)
+    assert ref32.dtype == np.float32
+    f64, f32 = ref64.score_frames(y), ref32.score_frames(y.astype(np.float32))
+    assert np.max(np.abs(f32 - f64)) < 5e-3
+    assert abs(f32.mean() - f64.mean()) < 5e-5
+    # not bit-identical: the float32 path really computes in float32
+    assert np.any(f32 != f64)
+    # float64 input to the float32 analysis: cast block by block, same values
+    np.testing.assert_allclose(FwSegSnrReference(clean, FS, dtype=np.float32).score_frames(y),
+                               f32, rtol=0, atol=1e-9)
+
+
+def test_fwsegsnr_checked_and_dtype_arguments(clean):
+    y = add_white_noise(clean, 10.0)
+    ref = FwSegSnrReference(clean, FS)
+    assert ref.score(y, checked=True) == ref.score(y)
+    with pytest.raises(ValueError, match="float64 or float32"):
+        FwSegSnrReference(clean, FS, dtype=np.float16)
+    # a float32 signal in the float64 (faithful) analysis is upcast: the loop
+    # transcription on the same float32 values agrees as tightly as for float64 input
+    x32, y32 = clean[:8000].astype(np.float32), y[:8000].astype(np.float32)
+    np.testing.assert_allclose(fwsegsnr_frames(x32, y32, FS),
+                               matlab_fwseg(x32, y32, FS, return_frames=True),
+                               rtol=0, atol=1e-9)
+
+
+def test_as_signal_finite_check_and_no_copy():
+    from sim.metrics.signals import as_signal
+
+    x = np.linspace(-1, 1, 1001)
+    assert as_signal(x, "x") is x                            # float64: never copied
+    x32 = x.astype(np.float32)
+    assert as_signal(x32, "x", float32_ok=True) is x32
+    assert as_signal(x32, "x").dtype == np.float64
+    assert as_signal(np.arange(5), "x").dtype == np.float64
+    # huge but finite samples overflow the sum: the exact test then decides
+    big = np.full(10, 1e308)
+    assert as_signal(big, "x") is big
+    for bad in (np.nan, np.inf, -np.inf):
+        z = x.copy()
+        z[500] = bad
+        with pytest.raises(ValueError, match="x contains NaN or Inf"):
+            as_signal(z, "x")
+        with pytest.raises(ValueError, match="NaN or Inf"):
+            as_signal(z.astype(np.float32), "x", float32_ok=True)
+    z = x.copy()
+    z[[3, 7]] = [np.inf, -np.inf]                            # the sum is NaN
+    with pytest.raises(ValueError, match="NaN or Inf"):
+        as_signal(z, "x")
+
+
+def test_si_sdr_reference_float32_accumulates_in_float64():
+    """float32 signals: the sums run in float64 over blocks, so the only error is
+    the inputs' own rounding; measured 1e-9..1e-7 dB against float64 signals."""
+    rng = np.random.default_rng(12)
+    n = 3 * (1 << 16) + 123                                   # several blocks
+    s = rng.standard_normal(n)
+    est = 0.8 * s + 0.05 * rng.standard_normal(n) + 0.01      # about 24 dB
+    s32, e32 = s.astype(np.float32), est.astype(np.float32)
+    got = SiSdrReference(s32).score(e32)
+    # the textbook form on the same float32 values (upcast): accumulation order only
+    assert got == pytest.approx(si_sdr(s32.astype(float), e32.astype(float)), abs=1e-9)
+    assert got == pytest.approx(si_sdr(s, est), abs=1e-6)
+    assert SiSdrReference(s32).score(e32, checked=True) == got
+    with pytest.raises(ValueError, match="NaN or Inf"):
+        SiSdrReference(s32).score(np.full(n, np.nan, np.float32))
+
+
+def test_si_sdr_reference_refuses_constant_reference():
+    for c in (0.0, 0.1, 3.0):
+        with pytest.raises(ValueError, match="constant"):
+            SiSdrReference(np.full(5000, c))

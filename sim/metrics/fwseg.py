@@ -11,9 +11,10 @@ import math
 import warnings
 
 import numpy as np
+import scipy.fft
 
 from sim.checks import sampling_rate
-from sim.metrics.signals import _as_signal
+from sim.metrics.signals import as_signal
 
 __all__ = ["FWSEG_MIN_DB", "FWSEG_MAX_DB", "FwSegSnrReference", "fwsegsnr",
            "fwsegsnr_frames", "fwsegsnr_params"]
@@ -40,8 +41,11 @@ _BANDWIDTH = np.array([
     346.136,
 ])
 _GAMMA = 0.2
-#: Frames per FFT block in the vectorised code (bounds memory to ~50 MB).
-_CHUNK_FRAMES = 2048
+#: Frames per FFT block in the vectorised code (about 4 MB of complex64 spectra: the
+#: block stays in the CPU caches; larger blocks were measured slower).
+_CHUNK_FRAMES = 512
+#: The arithmetic precisions :class:`FwSegSnrReference` offers.
+_DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
 
 
 def _matlab_round(x: float) -> int:
@@ -102,24 +106,39 @@ def _num_frames(length: int, winlength: int, skiprate: int) -> int:
     return max(int(math.floor(nf)), 0)
 
 
-def _band_energies(x: np.ndarray, n_frames: int, p: dict) -> np.ndarray:
-    """Normalised critical-band energies, shape (n_frames, 25), of x (eps already added)."""
+def _filter_bank(p: dict, dtype) -> tuple[np.ndarray, np.ndarray]:
+    """The analysis window (winlength,) and the band matrix (n_fftby2, 26) in ``dtype``.
+
+    Columns 0..24 are the critical-band filters, column 25 is all ones: one matrix
+    product gives the 25 band sums and the spectrum's area (bins 0..n_fftby2-1).
+    """
+    bank = np.zeros((p["n_fftby2"], _CENT_FREQ.size + 1), dtype=dtype)
+    bank[:, :-1] = p["crit_filter"].T
+    bank[:, -1] = 1.0
+    return p["window"].astype(dtype), bank
+
+
+def _band_energies(x: np.ndarray, n_frames: int, p: dict,
+                   bank: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Normalised critical-band energies, shape (n_frames, 25), float64, of ``x + eps``.
+
+    The arithmetic runs in the dtype of ``bank`` (:func:`_filter_bank`); MATLAB's eps
+    is added block by block, so the signal is never copied whole.
+    """
     win, skip = p["winlength"], p["skiprate"]
     n_fft, half = p["n_fft"], p["n_fftby2"]
-    window, kmax = p["window"], p["n_active_bins"]
-    crit_t = np.ascontiguousarray(p["crit_filter"][:, :kmax].T)   # (kmax, 25)
-    out = np.empty((n_frames, crit_t.shape[1]))
-    for s in range(0, n_frames, _CHUNK_FRAMES):         # chunks bound memory only
+    window, matrix = bank
+    eps = matrix.dtype.type(_EPS)
+    out = np.empty((n_frames, matrix.shape[1] - 1))
+    for s in range(0, n_frames, _CHUNK_FRAMES):         # blocks bound memory (and fit caches)
         e = min(s + _CHUNK_FRAMES, n_frames)
-        seg = x[s * skip:(e - 1) * skip + win]
+        seg = np.add(x[s * skip:(e - 1) * skip + win], eps, dtype=matrix.dtype)
         frames = np.lib.stride_tricks.sliding_window_view(seg, win)[::skip]
-        spec = np.abs(np.fft.rfft(frames * window, n=n_fft, axis=1)[:, :half])
+        spec = np.abs(scipy.fft.rfft(frames * window, n=n_fft, axis=1, workers=1)[:, :half])
         # MATLAB divides the spectrum by its area (bins 1..n_fftby2) and then
         # filters; dividing the 25 band sums instead is the same up to rounding.
-        # Filter columns beyond kmax are exactly zero and are skipped.
-        band = spec[:, :kmax] @ crit_t
-        band /= spec.sum(axis=1, keepdims=True)
-        out[s:e] = band
+        band = spec @ matrix
+        out[s:e] = band[:, :-1] / band[:, -1:]
     return out
 
 
@@ -147,6 +166,11 @@ class FwSegSnrReference:
         Clean reference signal (samples).
     fs : float
         Sampling rate, Hz.
+    dtype : {numpy.float64, numpy.float32}, optional
+        Precision of the STFT and the band filtering (the per-frame SNRs are always
+        float64). float64 (default) is the faithful transcription of comp_fwseg.m;
+        float32 halves the memory traffic and is about twice as fast; its error on
+        the study's signals is measured in ``docs/measurements.md``.
 
     Attributes
     ----------
@@ -155,6 +179,7 @@ class FwSegSnrReference:
         Length T of the reference.
     params : dict
         See :func:`fwsegsnr_params`.
+    dtype : numpy.dtype
     band_energies : ndarray, shape (n_frames, 25)
         Unit-area-normalised clean critical-band energies per frame.
 
@@ -164,9 +189,12 @@ class FwSegSnrReference:
     >>> scores = [ref.score(y) for y in processed_list]  # doctest: +SKIP
     """
 
-    def __init__(self, reference, fs):
+    def __init__(self, reference, fs, *, dtype=np.float64):
         self.fs = sampling_rate(fs)
-        ref = _as_signal(reference, "reference")
+        self.dtype = np.dtype(dtype)
+        if self.dtype not in _DTYPES:
+            raise ValueError(f"dtype must be float64 or float32, got {self.dtype}")
+        ref = as_signal(reference, "reference", float32_ok=True)
         self.params = fwsegsnr_params(self.fs)
         dead = np.flatnonzero(~self.params["crit_filter"].any(axis=1))
         if dead.size:
@@ -177,10 +205,11 @@ class FwSegSnrReference:
                 "into -10 dB, so the score is -10 dB whatever the input",
                 RuntimeWarning, stacklevel=3,
             )
+        self._bank = _filter_bank(self.params, self.dtype)
         self.n_samples = ref.size
         n_frames = _num_frames(ref.size, self.params["winlength"], self.params["skiprate"])
         self._check_frames(n_frames, ref.size)
-        self.band_energies = _band_energies(ref + _EPS, n_frames, self.params)
+        self.band_energies = _band_energies(ref, n_frames, self.params, self._bank)
         self._e2 = self.band_energies ** 2
         self._w = self.band_energies ** _GAMMA
         self._w_sum = self._w.sum(axis=1)
@@ -195,24 +224,27 @@ class FwSegSnrReference:
                 f"plus one hop) are needed"
             )
 
-    def score_frames(self, processed) -> np.ndarray:
+    def score_frames(self, processed, *, checked: bool = False) -> np.ndarray:
         """Per-frame fwSegSNR of ``processed``, dB, shape (n_frames,), in [-10, 35].
 
         ``processed`` and the reference are truncated to their common length
         (as ``comp_fwseg.m`` does), which only drops trailing frames.
+        ``checked=True`` skips the input check for a signal that already passed
+        :func:`sim.metrics.signals.as_signal` (a caller scoring it with several metrics).
         """
-        proc = _as_signal(processed, "processed")
+        proc = processed if checked else as_signal(processed, "processed", float32_ok=True)
         length = min(proc.size, self.n_samples)
         p = self.params
         n_frames = _num_frames(length, p["winlength"], p["skiprate"])
         self._check_frames(n_frames, length)
-        proc_e = _band_energies(proc[:length] + _EPS, n_frames, p)
+        proc_e = _band_energies(proc, n_frames, p, self._bank)
         return _frame_values(self.band_energies[:n_frames], self._e2[:n_frames],
                              self._w[:n_frames], self._w_sum[:n_frames], proc_e)
 
-    def score(self, processed) -> float:
-        """fwSegSNR of ``processed`` against this reference, dB (mean over frames)."""
-        return float(np.mean(self.score_frames(processed)))
+    def score(self, processed, *, checked: bool = False) -> float:
+        """fwSegSNR of ``processed`` against this reference, dB (mean over frames);
+        ``checked`` as in :meth:`score_frames`."""
+        return float(np.mean(self.score_frames(processed, checked=checked)))
 
 
 def fwsegsnr_frames(reference, processed, fs) -> np.ndarray:
@@ -343,8 +375,9 @@ def fwsegsnr(reference, processed, fs) -> float:
       (``|x| ~ 1e-13``) would be affected by the offset. Integer PCM is not
       rescaled here (MATLAB's wavread would scale it to [-1, 1]).
 
-    Implementation: frames are processed in blocks of 2048 (one real FFT per
-    block, matrix product with the filter bank), without per-frame Python
-    loops; see :class:`FwSegSnrReference` to reuse the reference analysis.
+    Implementation: frames are processed in blocks of 512 (one real FFT per
+    block, one matrix product for the 25 band filters and the spectrum's area),
+    without per-frame Python loops; see :class:`FwSegSnrReference` to reuse the
+    reference analysis, or to compute in float32.
     """
     return FwSegSnrReference(reference, fs).score(processed)

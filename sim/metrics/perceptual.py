@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 
 from sim.checks import sampling_rate
-from sim.metrics.signals import _as_signal, _check_same_length
+from sim.metrics.signals import as_signal, _check_same_length
 
 __all__ = ["pesq_wb", "resample", "stoi"]
 
@@ -54,8 +54,8 @@ def pesq_wb(reference, processed, fs) -> float:
     from pesq import pesq as _pesq
 
     fs = sampling_rate(fs)
-    ref = _as_signal(reference, "reference")
-    deg = _as_signal(processed, "processed")
+    ref = as_signal(reference, "reference")
+    deg = as_signal(processed, "processed")
     _check_same_length(ref, deg, ("reference", "processed"))
     if ref.size < 0.25 * fs:
         raise ValueError(
@@ -100,8 +100,8 @@ def stoi(reference, processed, fs, extended: bool = False) -> float:
     from pystoi import stoi as _stoi
 
     fs = sampling_rate(fs)
-    ref = _as_signal(reference, "reference")
-    deg = _as_signal(processed, "processed")
+    ref = as_signal(reference, "reference")
+    deg = as_signal(processed, "processed")
     _check_same_length(ref, deg, ("reference", "processed"))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
