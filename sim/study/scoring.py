@@ -19,17 +19,34 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import scipy.fft
 from scipy.fft import next_fast_len
 from scipy.signal import oaconvolve
 
 from sim.head.base import frontmost_mic
 from sim.metrics import FwSegSnrReference, SiSdrReference, pesq_wb, stoi
+from sim.metrics.signals import as_signal
 from sim.study.plan import DEFAULT_METRICS, KNOWN_METRICS, column
 
-__all__ = ["effective_response", "render", "naive_output", "TargetScorer", "evaluate_scene"]
+__all__ = ["DrySpectrum", "effective_response", "render", "naive_output", "TargetScorer",
+           "evaluate_scene"]
 
 
-def effective_response(rir: np.ndarray, fir: np.ndarray) -> np.ndarray:
+#: The precisions of the fast path (float64 is the exact path, float32 the fast one).
+_DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
+#: Bytes of block spectra transformed at a time in :meth:`DrySpectrum.render` (the
+#: temporaries stay in the CPU caches).
+_CHUNK_BYTES = 1 << 21
+
+
+def _precision(dtype) -> np.dtype:
+    d = np.dtype(dtype)
+    if d not in _DTYPES:
+        raise ValueError(f"dtype must be float64 or float32, got {d}")
+    return d
+
+
+def effective_response(rir: np.ndarray, fir: np.ndarray, *, dtype=np.float64) -> np.ndarray:
     """Single-channel response ``sum_n rir_n * fir_n`` of a source through a beamformer.
 
     Parameters
@@ -38,24 +55,123 @@ def effective_response(rir: np.ndarray, fir: np.ndarray) -> np.ndarray:
         Room impulse responses from one source position to the N microphones.
     fir : ndarray, shape (N, L)
         Beamformer FIR filters.
+    dtype : {numpy.float64, numpy.float32}, optional
+        Precision of the FFTs and of the result.
 
     Returns
     -------
     ndarray, shape (T + L - 1,)
         Exact (FFT of the full linear-convolution length, no wrap-around).
     """
-    r = np.atleast_2d(np.asarray(rir, dtype=float))
-    h = np.atleast_2d(np.asarray(fir, dtype=float))
+    d = _precision(dtype)
+    r = np.atleast_2d(np.asarray(rir, dtype=d))
+    h = np.atleast_2d(np.asarray(fir, dtype=d))
     if r.shape[0] != h.shape[0]:
         raise ValueError(f"RIR has {r.shape[0]} channels but the beamformer {h.shape[0]}")
     n = r.shape[1] + h.shape[1] - 1
     nfft = next_fast_len(int(n), real=True)
-    spec = np.einsum("nk,nk->k", np.fft.rfft(r, nfft, axis=1), np.fft.rfft(h, nfft, axis=1))
-    return np.fft.irfft(spec, nfft)[:n]
+    spec = np.einsum("nk,nk->k", scipy.fft.rfft(r, nfft, axis=1, workers=1),
+                     scipy.fft.rfft(h, nfft, axis=1, workers=1))
+    return scipy.fft.irfft(spec, nfft, workers=1)[:n]
 
 
-def render(dry: np.ndarray, response: np.ndarray, n_samples: int | None = None) -> np.ndarray:
-    """``dry * response`` (linear convolution) truncated to ``n_samples`` (default len(dry))."""
+class DrySpectrum:
+    """A dry signal's block spectra, computed once for many convolutions (overlap-add).
+
+    Rendering a long dry signal through many responses (one per channel and source
+    position) with :func:`scipy.signal.oaconvolve` transforms the dry signal again
+    on every call. Here the signal is cut once into blocks of ``B = n_fft -
+    max_response + 1`` samples and their spectra are kept; :meth:`render` then costs
+    one FFT of the response and one inverse FFT per block (about a third of
+    oaconvolve's work, and float32 halves the memory traffic again).
+
+    Parameters
+    ----------
+    dry : array_like, shape (T,)
+        Dry signal, samples.
+    max_response : int
+        Longest response (samples) to be rendered, e.g. RIR length + FIR length - 1.
+    dtype : {numpy.float32, numpy.float64}, optional
+        Precision of the spectra and of the rendered signals.
+
+    Attributes
+    ----------
+    n_samples : int
+        T.
+    n_fft : int
+        Block FFT length: a power of two >= 4 ``max_response`` (at least 65536, at
+        most what the whole signal needs), so blocks are >= 3/4 useful samples.
+    block : int
+        B, the hop between blocks.
+    spectra : ndarray, complex, shape (n_blocks, n_fft // 2 + 1)
+        About ``4 T`` bytes (float32) to ``8 T`` bytes (float64) for the default sizes.
+    """
+
+    def __init__(self, dry, max_response: int, *, dtype=np.float32):
+        d = _precision(dtype)
+        x = np.asarray(dry)
+        if x.ndim != 1 or x.size == 0:
+            raise ValueError(f"dry signal must be a non-empty 1-D array, got shape {x.shape}")
+        m = int(max_response)
+        if m < 1:
+            raise ValueError(f"max_response must be >= 1 sample, got {max_response}")
+        self.n_samples, self.max_response, self.dtype = x.size, m, d
+        full = 1 << (x.size + m - 2).bit_length()           # one block holds it all
+        self.n_fft = min(1 << max(16, (4 * m - 1).bit_length()), max(full, next_fast_len(2 * m, real=True)))
+        self.block = self.n_fft - m + 1
+        nb = -(-x.size // self.block)
+        self.spectra = np.empty((nb, self.n_fft // 2 + 1), dtype=np.complex64 if d == np.float32 else np.complex128)
+        step = max(1, _CHUNK_BYTES // (8 * self.n_fft))
+        for s in range(0, nb, step):
+            e = min(s + step, nb)
+            seg = np.zeros((e - s) * self.block, dtype=d)
+            part = x[s * self.block:e * self.block]
+            seg[:part.size] = part
+            self.spectra[s:e] = scipy.fft.rfft(seg.reshape(e - s, self.block), self.n_fft,
+                                               axis=1, workers=1)
+
+    def render(self, response, n_samples: int | None = None) -> np.ndarray:
+        """``dry * response`` (linear convolution) truncated to ``n_samples``.
+
+        Parameters
+        ----------
+        response : array_like, shape (M,)
+            Impulse response, ``M <= max_response``.
+        n_samples : int, optional
+            Output length (default T); at most ``T + M - 1`` samples are returned.
+
+        Returns
+        -------
+        ndarray, shape (min(n_samples, T + M - 1),), of this object's dtype.
+        """
+        h = np.asarray(response, dtype=self.dtype)
+        if h.ndim != 1 or not 1 <= h.size <= self.max_response:
+            raise ValueError(f"response must be 1-D with 1..{self.max_response} samples "
+                             f"(max_response), got shape {h.shape}")
+        total = self.n_samples + h.size - 1
+        n = total if n_samples is None else min(int(n_samples), total)
+        hs = scipy.fft.rfft(h, self.n_fft, workers=1)
+        B, tail = self.block, self.n_fft - self.block
+        nb = min(self.spectra.shape[0], -(-n // B))        # blocks that reach [0, n)
+        out = np.zeros((nb + 1) * B, dtype=self.dtype)
+        step = max(1, _CHUNK_BYTES // (8 * self.n_fft))
+        for s in range(0, nb, step):
+            e = min(s + step, nb)
+            y = scipy.fft.irfft(self.spectra[s:e] * hs, self.n_fft, axis=1, workers=1)
+            out[s * B:e * B].reshape(e - s, B)[:] += y[:, :B]
+            # each block's tail (n_fft - B <= B samples) overlaps the next block only
+            out[(s + 1) * B:(e + 1) * B].reshape(e - s, B)[:, :tail] += y[:, B:]
+        return out[:n]             # out holds >= n samples: (nb + 1) B >= n + B
+
+
+def render(dry, response: np.ndarray, n_samples: int | None = None) -> np.ndarray:
+    """``dry * response`` (linear convolution) truncated to ``n_samples`` (default len(dry)).
+
+    ``dry`` is a 1-D signal (float64, :func:`scipy.signal.oaconvolve`: the exact path)
+    or a :class:`DrySpectrum` (its precision, its precomputed spectra: the fast path).
+    """
+    if isinstance(dry, DrySpectrum):
+        return dry.render(response, dry.n_samples if n_samples is None else n_samples)
     n = len(dry) if n_samples is None else int(n_samples)
     return oaconvolve(np.asarray(dry, float), np.asarray(response, float))[:n]
 
@@ -85,20 +201,33 @@ class TargetScorer:
 
     The fwSegSNR reference analysis and the SI-SDR reference statistics are computed
     once (:class:`sim.metrics.FwSegSnrReference`, :class:`sim.metrics.SiSdrReference`);
-    :meth:`score` then costs one STFT (fwSegSNR) and two dot products (SI-SDR) per
-    processed signal.
+    :meth:`score` then checks the processed signal once and costs one STFT (fwSegSNR)
+    and two dot products (SI-SDR).
+
+    Parameters
+    ----------
+    reference : ndarray, shape (T,)
+        Target component (float64 or float32; not copied).
+    fs : float
+        Sampling rate, Hz.
+    metrics : sequence of {"fwsegsnr", "si_sdr", "pesq", "stoi"}
+    dtype : {numpy.float64, numpy.float32}, optional
+        Precision of the fwSegSNR analysis (SI-SDR always accumulates in float64;
+        PESQ and STOI run in their packages' precision). float32 is the fast path,
+        within 0.01 dB of float64 on the study's signals (``docs/measurements.md``).
     """
 
-    def __init__(self, reference: np.ndarray, fs: float, metrics: Sequence[str] = DEFAULT_METRICS):
-
-        self.reference = np.asarray(reference, dtype=float)
+    def __init__(self, reference: np.ndarray, fs: float, metrics: Sequence[str] = DEFAULT_METRICS,
+                 *, dtype=np.float64):
+        self.dtype = _precision(dtype)
+        self.reference = as_signal(reference, "reference", float32_ok=True)
         self.fs = float(fs)
         self.metrics = tuple(metrics)
         unknown = set(self.metrics) - set(KNOWN_METRICS)
         if unknown:
             raise ValueError(f"unknown metrics {sorted(unknown)}; known: {KNOWN_METRICS}")
         if "fwsegsnr" in self.metrics:
-            self._fw = FwSegSnrReference(self.reference, self.fs)
+            self._fw = FwSegSnrReference(self.reference, self.fs, dtype=self.dtype)
         if "si_sdr" in self.metrics:
             self._si = SiSdrReference(self.reference)
 
@@ -108,17 +237,17 @@ class TargetScorer:
 
     def score(self, processed: np.ndarray) -> dict[str, float]:
         """``{metric: value}`` for one processed signal (same length as the reference)."""
-
+        y = as_signal(processed, "processed", float32_ok=True)      # the one input check
         out = {}
         for m in self.metrics:
             if m == "fwsegsnr":
-                out[m] = self._fw.score(processed)
+                out[m] = self._fw.score(y, checked=True)
             elif m == "si_sdr":
-                out[m] = self.si_sdr(processed)
+                out[m] = self._si.score(y, checked=True)
             elif m == "pesq":
-                out[m] = pesq_wb(self.reference, processed, self.fs)
+                out[m] = pesq_wb(self.reference, y, self.fs)
             elif m == "stoi":
-                out[m] = stoi(self.reference, processed, self.fs)
+                out[m] = stoi(self.reference, y, self.fs)
         return out
 
 

@@ -1,0 +1,220 @@
+"""The study's evaluation stage against a plain best-practice floor, side by side.
+
+    python benchmarks/evaluation_floor.py [scenarios/two_speaker.yaml] [--quick]
+        [--workers 2] [--repeat 1] [--cache DIR]
+
+Both sides compute every score of the study (fwSegSNR and SI-SDR of the input and of
+every beamformer, every scene) from the same dry signals, RIRs and designs, with the
+same number of worker processes (forked, one BLAS thread each):
+
+* engine: :func:`sim.study.run_study` (designs and RIRs from the cache, warmed first;
+  its ``timings["evaluation_s"]`` is the time compared);
+* floor: the same arithmetic done plainly: float32 throughout, each dry signal's
+  block spectra once (:class:`sim.study.scoring.DrySpectrum`), only the distinct
+  renders (the interferers at the reference microphone are shared by all target
+  groups, rendered once into shared memory), fwSegSNR with one matrix product for the
+  band filters (:class:`sim.metrics.FwSegSnrReference` in float32), SI-SDR with
+  float64 sums (:class:`sim.metrics.SiSdrReference`), tasks dispatched heaviest first.
+
+It prints both times, the ratio engine / floor, and the agreement of the floor's
+scores with the engine's on every row (max and median absolute difference, dB).
+While the engine computes in float64, that agreement is the float32 error of the fast
+path on the study's own data. Runs alternate (engine, floor, engine, floor ...).
+Only the fixed-design studies are supported (no per-scene designs, self-noise,
+PESQ/STOI/ASR): the floor refuses other scenarios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import statistics
+import sys
+import time
+from multiprocessing import shared_memory
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from sim.blas import limit_blas_threads  # noqa: E402
+from sim.head.base import frontmost_mic  # noqa: E402
+from sim.metrics import FwSegSnrReference, SiSdrReference  # noqa: E402
+from sim.scenario import load_scenario  # noqa: E402
+from sim.scene import build_head, build_room  # noqa: E402
+from sim.study import (  # noqa: E402
+    apply_mismatch,
+    column,
+    design_beamformers,
+    direction_key,
+    dry_signals,
+    room_description,
+    run_study,
+    source_rirs,
+)
+from sim.study.plan import run_plan  # noqa: E402
+from sim.study.scoring import DrySpectrum, effective_response  # noqa: E402
+
+F32 = np.float32
+_W: dict = {}          # the floor's shared work (set before forking)
+
+
+def study_inputs(scenario, quick: bool, cache) -> dict:
+    """Plan, dry signals, RIRs and FIRs of the study, as the engine builds them."""
+    plan = run_plan(scenario, quick, None, None, self_noise=True)
+    if plan.self_noise_snr_db is not None or set(plan.metrics) - {"fwsegsnr", "si_sdr"}:
+        raise SystemExit("evaluation_floor: only fixed designs without self-noise and with "
+                         "metrics fwsegsnr/si_sdr are supported")
+    head = build_head(scenario)
+    looks = list({direction_key(s.look): s.look for s in plan.scenes}.values())
+    designs = design_beamformers(head, looks, plan.methods, fs=plan.fs, cache=cache,
+                                 length=plan.fir_length, method_params=plan.method_params)
+    room = build_room(scenario, head)
+    positions = [s.target_position for s in plan.scenes] + [
+        p for s in plan.scenes for p in s.interferer_positions]
+    rirs = source_rirs(room, positions, cache=cache,
+                       room_params=room_description(scenario, head),
+                       directivity=plan.source_directivity)
+    rirs = apply_mismatch(rirs, head.n_mics, plan.mismatch, plan.seed)
+    return dict(plan=plan, dry=dry_signals(plan), rirs=rirs, m0=frontmost_mic(head),
+                firs={k: d.fir for k, d in designs.items()})
+
+
+def _shared_render(args):
+    """Phase 1: one interferer at the reference microphone, into shared memory."""
+    slot, name, key = args
+    buf = shared_memory.SharedMemory(name=_W["shm"])
+    try:
+        out = np.ndarray((len(_W["slots"]), _W["n"]), F32, buf.buf)
+        out[slot] = _W["spectra"][name].render(_W["rirs"][key][_W["m0"]], _W["n"])
+    finally:
+        buf.close()
+    return slot
+
+
+def _group(args):
+    """Phase 2: every scene of one (target group, channel): [(index, col, fw, si)]."""
+    channel, tname, tkey, scenes = args
+    n, spectra, rirs = _W["n"], _W["spectra"], _W["rirs"]
+
+    def response(key):
+        if channel == "input":
+            return rirs[key][_W["m0"]]
+        return effective_response(rirs[key], _W["firs"][channel], dtype=F32)
+
+    y_t = spectra[tname].render(response(tkey), n)
+    fw, si = FwSegSnrReference(y_t, _W["fs"], dtype=F32), SiSdrReference(y_t)
+    buf = shared_memory.SharedMemory(name=_W["shm"]) if channel == "input" else None
+    try:
+        shared = None if buf is None else np.ndarray((len(_W["slots"]), n), F32, buf.buf)
+        prefix = "input" if channel == "input" else channel[1]
+        out = []
+        for idx, ((iname, ikey),) in scenes:
+            y_i = (shared[_W["slots"][ikey]] if shared is not None
+                   else spectra[iname].render(response(ikey), n))
+            y = np.add(y_t, y_i, dtype=F32)
+            out.append((idx, prefix, fw.score(y, checked=True), si.score(y, checked=True)))
+    finally:
+        if buf is not None:
+            buf.close()
+    return out
+
+
+def floor(inp: dict, workers: int) -> tuple[float, dict]:
+    """The floor's wall time (s) and scores ``{(scene index, column): value}``."""
+    plan, dry, rirs = inp["plan"], inp["dry"], inp["rirs"]
+    if any(len(s.interferers) != 1 for s in plan.scenes):
+        raise SystemExit("evaluation_floor: one interferer per scene only")
+    t0 = time.perf_counter()
+    n = len(next(iter(dry.values())))
+    longest = max(r.shape[1] for r in rirs.values()) + max(
+        f.shape[1] for f in inp["firs"].values()) - 1
+    spectra = {k: DrySpectrum(x, longest, dtype=F32) for k, x in dry.items()}
+    inter = sorted({i for s in plan.scenes for i in s.interferers}, key=str)
+    slots = {key: j for j, (_, key) in enumerate(inter)}
+    shm = shared_memory.SharedMemory(create=True, size=max(1, len(inter) * n * 4))
+    _W.clear()
+    _W.update(spectra=spectra, rirs=rirs, firs=inp["firs"], m0=inp["m0"], n=n,
+              fs=plan.fs, shm=shm.name, slots=slots)
+    groups: dict = {}
+    for s in plan.scenes:
+        groups.setdefault((s.target, s.target_position, direction_key(s.look)), []).append(
+            (s.index, s.interferers))
+    heavy = [((lk, m), t, k, sc) for (t, k, lk), sc in groups.items() for m in plan.methods]
+    light = [("input", t, k, sc) for (t, k, _), sc in groups.items()]
+    scores: dict = {}
+    try:
+        ctx = mp.get_context("fork")
+        with ctx.Pool(workers, initializer=limit_blas_threads, initargs=(1,)) as pool:
+            first = pool.map_async(_shared_render,
+                                   [(slots[key], name, key) for name, key in inter], 1)
+            parts = [pool.apply_async(_group, (t,)) for t in heavy]   # heaviest first
+            first.get()                          # the light tasks read phase 1's renders
+            parts += [pool.apply_async(_group, (t,)) for t in light]
+            for p in parts:
+                for idx, prefix, fw, si in p.get():
+                    scores[(idx, column(prefix, "fwsegsnr"))] = fw
+                    scores[(idx, column(prefix, "si_sdr"))] = si
+    finally:
+        shm.close()
+        shm.unlink()
+        _W.clear()
+    return time.perf_counter() - t0, scores
+
+
+def agreement(plan, table, scores) -> dict:
+    """``{metric: (max, median)}`` absolute difference floor - engine, dB, every row."""
+    key = {(s.theta_int_deg, s.target_azimuth_deg, s.interferer_azimuth_deg): s.index
+           for s in plan.scenes}
+    diffs: dict = {"fwsegsnr": [], "si_sdr": []}
+    for _, row in table.iterrows():
+        idx = key[(row.theta_int_deg, row.target_azimuth_deg, row.interferer_azimuth_deg)]
+        for prefix in ("input",) + tuple(plan.methods):
+            for m in diffs:
+                diffs[m].append(abs(scores[(idx, column(prefix, m))] - row[column(prefix, m)]))
+    return {m: (max(d), statistics.median(d), len(d)) for m, d in diffs.items()}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scenario", nargs="?", type=Path,
+                    default=ROOT / "scenarios" / "two_speaker.yaml")
+    ap.add_argument("--quick", action="store_true", help="speech.quick_duration_s")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=1, help="alternating repetitions")
+    ap.add_argument("--cache", type=Path, default=None,
+                    help="cache directory (default $HEADROOM_CACHE or ./.cache/headroom)")
+    args = ap.parse_args(argv)
+    from sim.cache import Cache
+
+    scenario = load_scenario(args.scenario)
+    cache = Cache(args.cache)
+    t0 = time.perf_counter()
+    inp = study_inputs(scenario, args.quick, cache)     # warms the cache for the engine
+    print(f"inputs (designs, RIRs, speech) in {time.perf_counter() - t0:.1f} s; "
+          f"{len(inp['plan'].scenes)} scenes, {len(next(iter(inp['dry'].values())))} samples")
+    t_eng, t_flo = [], []
+    for rep in range(args.repeat):
+        res = run_study(scenario, quick=args.quick, progress=False, cache=cache,
+                        workers=args.workers)
+        t_eng.append(res.timings["evaluation_s"])
+        t, scores = floor(inp, args.workers)
+        t_flo.append(t)
+        print(f"  rep {rep}: engine evaluation {t_eng[-1]:.1f} s, floor {t:.1f} s, "
+              f"ratio {t_eng[-1] / t:.2f}", flush=True)
+    print(f"engine evaluation: median {statistics.median(t_eng):.1f} s "
+          f"(range {min(t_eng):.1f}-{max(t_eng):.1f}); floor: median "
+          f"{statistics.median(t_flo):.1f} s (range {min(t_flo):.1f}-{max(t_flo):.1f}); "
+          f"{args.workers} worker process(es) on both sides")
+    print(f"ratio engine / floor: {statistics.median(t_eng) / statistics.median(t_flo):.2f} "
+          f"(medians; target <= 1.3)")
+    for m, (mx, med, cnt) in agreement(inp["plan"], res.scenes, scores).items():
+        print(f"agreement floor vs engine, {m}: max {mx:.2e} dB, median {med:.2e} dB "
+              f"over {cnt} scores")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
