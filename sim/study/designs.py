@@ -23,6 +23,7 @@ from beamforming.measures import diffuse_matrix, directivity_index, white_noise_
 from beamforming.polynomial import SteeringRange
 from beamforming.polynomial_methods import POLYNOMIAL_METHODS, design_of
 from beamforming.registry import design_weights, method_params
+from sim.blas import blas_threads
 from sim.cache import Cache, code_fingerprint, key_of
 from sim.geometry import Directions
 from sim.scenario import DEFAULT_METHODS
@@ -162,10 +163,11 @@ def design_cached(head, look: Directions, method: str, *, fs: float, length: int
            "design_version": DESIGN_VERSION}
 
     def compute():
-        weights = design_weights(method, head, freqs, look, transfer=transfer, **params)
-        fir = fir_filters(weights, fs, length)
-        wng, di = design_measures(head, freqs, look, weights, transfer,
-                                  params.get("grid_step_deg", 5.0))
+        with blas_threads():     # one thread: see sim.blas (30x slower beside a neighbour)
+            weights = design_weights(method, head, freqs, look, transfer=transfer, **params)
+            fir = fir_filters(weights, fs, length)
+            wng, di = design_measures(head, freqs, look, weights, transfer,
+                                      params.get("grid_step_deg", 5.0))
         return {"weights": weights, "fir": fir, "wng_db": wng, "di_db": di}
 
     a = cache.get_or_compute("design", key, compute)
