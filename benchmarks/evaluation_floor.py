@@ -164,8 +164,12 @@ def floor(inp: dict, workers: int) -> tuple[float, dict]:
     return time.perf_counter() - t0, scores
 
 
+def _stats(diffs: dict) -> dict:
+    return {m: (max(d), statistics.median(d), len(d)) for m, d in diffs.items()}
+
+
 def agreement(plan, table, scores) -> dict:
-    """``{metric: (max, median)}`` absolute difference floor - engine, dB, every row."""
+    """``{metric: (max, median, count)}`` of |floor - engine|, dB, over every row."""
     key = {(s.theta_int_deg, s.target_azimuth_deg, s.interferer_azimuth_deg): s.index
            for s in plan.scenes}
     diffs: dict = {"fwsegsnr": [], "si_sdr": []}
@@ -174,7 +178,22 @@ def agreement(plan, table, scores) -> dict:
         for prefix in ("input",) + tuple(plan.methods):
             for m in diffs:
                 diffs[m].append(abs(scores[(idx, column(prefix, m))] - row[column(prefix, m)]))
-    return {m: (max(d), statistics.median(d), len(d)) for m, d in diffs.items()}
+    return _stats(diffs)
+
+
+def table_agreement(plan, table, reference) -> dict:
+    """``{metric: (max, median, count)}`` of |engine - reference table| (e.g. the
+    ``results.csv`` of a float64 run), dB, rows matched on the scene grid."""
+    keys = ["theta_int_deg", "target_azimuth_deg", "interferer_azimuth_deg"]
+    both = table.round({k: 6 for k in keys}).merge(reference.round({k: 6 for k in keys}),
+                                                   on=keys, suffixes=("", "_ref"))
+    if len(both) != len(table):
+        raise SystemExit(f"evaluation_floor: the reference table matches {len(both)} of "
+                         f"{len(table)} rows")
+    diffs = {m: [abs(v) for c in ("input",) + tuple(plan.methods)
+                 for v in (both[column(c, m)] - both[column(c, m) + "_ref"])]
+             for m in ("fwsegsnr", "si_sdr")}
+    return _stats(diffs)
 
 
 def main(argv=None) -> int:
@@ -186,7 +205,12 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1, help="alternating repetitions")
     ap.add_argument("--cache", type=Path, default=None,
                     help="cache directory (default $HEADROOM_CACHE or ./.cache/headroom)")
+    ap.add_argument("--reference-csv", type=Path, default=None,
+                    help="also compare the engine's scores with this results.csv (e.g. of "
+                         "a float64 run of the same study)")
     args = ap.parse_args(argv)
+    import pandas as pd
+
     from sim.cache import Cache
 
     scenario = load_scenario(args.scenario)
@@ -213,6 +237,11 @@ def main(argv=None) -> int:
     for m, (mx, med, cnt) in agreement(inp["plan"], res.scenes, scores).items():
         print(f"agreement floor vs engine, {m}: max {mx:.2e} dB, median {med:.2e} dB "
               f"over {cnt} scores")
+    if args.reference_csv is not None:
+        ref = pd.read_csv(args.reference_csv)
+        for m, (mx, med, cnt) in table_agreement(inp["plan"], res.scenes, ref).items():
+            print(f"agreement engine vs {args.reference_csv.name}, {m}: max {mx:.2e} dB, "
+                  f"median {med:.2e} dB over {cnt} scores")
     return 0
 
 

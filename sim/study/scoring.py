@@ -259,7 +259,7 @@ def evaluate_scene(head, room, designs: Mapping[str, Any], sources: Mapping[str,
                    dry: Mapping[str, np.ndarray], fs: float,
                    metrics: Sequence[str] = DEFAULT_METRICS, *, target: str = "target",
                    rirs: Mapping[str, np.ndarray] | None = None, ref_mic: int | None = None,
-                   n_samples: int | None = None) -> dict[str, float]:
+                   n_samples: int | None = None, dtype=np.float64) -> dict[str, float]:
     """Metrics of one scene with any number of interferers at arbitrary positions.
 
     Parameters
@@ -283,6 +283,10 @@ def evaluate_scene(head, room, designs: Mapping[str, Any], sources: Mapping[str,
         Input microphone (default :func:`frontmost_mic`).
     n_samples : int, optional
         Signal length (default: the shortest dry signal).
+    dtype : {numpy.float64, numpy.float32}, optional
+        Precision of the renders and of the fwSegSNR analysis (float32: the fast path,
+        see :class:`TargetScorer`). Each dry signal's spectra are computed once
+        (:class:`DrySpectrum`) and reused for every channel.
 
     Returns
     -------
@@ -300,15 +304,17 @@ def evaluate_scene(head, room, designs: Mapping[str, Any], sources: Mapping[str,
     channels = {"input": {s: rirs[s][m0] for s in sources}}
     for cname, d in designs.items():
         fir = d.fir if hasattr(d, "fir") else np.asarray(d)
-        channels[cname] = {s: effective_response(rirs[s], fir) for s in sources}
+        channels[cname] = {s: effective_response(rirs[s], fir, dtype=dtype) for s in sources}
+    longest = max(len(r) for resp in channels.values() for r in resp.values())
+    spectra = {s: DrySpectrum(np.asarray(dry[s])[:n], longest, dtype=dtype) for s in sources}
     out: dict[str, float] = {}
     for cname, resp in channels.items():
-        y_t = render(dry[target], resp[target], n)
+        y_t = spectra[target].render(resp[target], n)
         y = y_t.copy()
         for s in sources:
             if s != target:
-                y += render(dry[s], resp[s], n)
-        for m, v in TargetScorer(y_t, fs, metrics).score(y).items():
+                y += spectra[s].render(resp[s], n)
+        for m, v in TargetScorer(y_t, fs, metrics, dtype=dtype).score(y).items():
             out[column(cname, m)] = v
     return out
 
