@@ -116,8 +116,8 @@ def main(argv=None) -> int:
                     r = design_run(mode, args.scenario)
                     times.setdefault((mode, beside), []).append(r["seconds"])
                     blas[mode] = r["blas"]
-                    print(f"  rep {rep}: {mode:6s} {'beside a neighbour' if beside else 'alone':18s}"
-                          f" {r['seconds']:7.1f} s", flush=True)
+                    where = "beside a neighbour" if beside else "alone"
+                    print(f"  rep {rep}: {mode:6s} {where:18s} {r['seconds']:7.1f} s", flush=True)
             finally:
                 if nb is not None:
                     nb.terminate()
@@ -128,11 +128,10 @@ def main(argv=None) -> int:
               f"{min(alone):.1f} s (median {statistics.median(alone):.1f}), beside the "
               f"neighbour best {min(near):.1f} s (median {statistics.median(near):.1f}); "
               f"slowdown {statistics.median(near) / statistics.median(alone):.1f}x (medians)")
-    a, b = times[("after", False)], times[("before", False)]
-    print(f"alone, after / before: {statistics.median(a) / statistics.median(b):.2f} (medians); "
-          f"beside the neighbour, before / after: "
-          f"{statistics.median(times[('before', True)]) / statistics.median(times[('after', True)]):.1f}x; "
-          f"cpu count {os.cpu_count()}")
+    med = {k: statistics.median(v) for k, v in times.items()}
+    print(f"alone, after / before: {med[('after', False)] / med[('before', False)]:.2f} "
+          f"(medians); beside the neighbour, before / after: "
+          f"{med[('before', True)] / med[('after', True)]:.1f}x; cpu count {os.cpu_count()}")
     return 0
 
 

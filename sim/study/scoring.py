@@ -117,10 +117,12 @@ class DrySpectrum:
             raise ValueError(f"max_response must be >= 1 sample, got {max_response}")
         self.n_samples, self.max_response, self.dtype = x.size, m, d
         full = 1 << (x.size + m - 2).bit_length()           # one block holds it all
-        self.n_fft = min(1 << max(16, (4 * m - 1).bit_length()), max(full, next_fast_len(2 * m, real=True)))
+        self.n_fft = min(1 << max(16, (4 * m - 1).bit_length()),
+                         max(full, next_fast_len(2 * m, real=True)))
         self.block = self.n_fft - m + 1
         nb = -(-x.size // self.block)
-        self.spectra = np.empty((nb, self.n_fft // 2 + 1), dtype=np.complex64 if d == np.float32 else np.complex128)
+        self.spectra = np.empty((nb, self.n_fft // 2 + 1),
+                                dtype=np.complex64 if d == np.float32 else np.complex128)
         step = max(1, _CHUNK_BYTES // (8 * self.n_fft))
         for s in range(0, nb, step):
             e = min(s + step, nb)
@@ -149,7 +151,7 @@ class DrySpectrum:
             raise ValueError(f"response must be 1-D with 1..{self.max_response} samples "
                              f"(max_response), got shape {h.shape}")
         total = self.n_samples + h.size - 1
-        n = total if n_samples is None else min(int(n_samples), total)
+        n = min(self.n_samples if n_samples is None else int(n_samples), total)
         hs = scipy.fft.rfft(h, self.n_fft, workers=1)
         B, tail = self.block, self.n_fft - self.block
         nb = min(self.spectra.shape[0], -(-n // B))        # blocks that reach [0, n)
@@ -171,7 +173,7 @@ def render(dry, response: np.ndarray, n_samples: int | None = None) -> np.ndarra
     or a :class:`DrySpectrum` (its precision, its precomputed spectra: the fast path).
     """
     if isinstance(dry, DrySpectrum):
-        return dry.render(response, dry.n_samples if n_samples is None else n_samples)
+        return dry.render(response, n_samples)
     n = len(dry) if n_samples is None else int(n_samples)
     return oaconvolve(np.asarray(dry, float), np.asarray(response, float))[:n]
 
