@@ -6,10 +6,10 @@ workers that keep OpenBLAS's default two threads each ran *slower* with two proc
 BLAS thread per worker two workers beat one. The polynomial beamformers' batched small
 factorisations ran 20..180x slower with OpenBLAS's default threads (README, polynomial
 beamformers). The design stage (thousands of small products: a 24 x 2522 Gram matrix
-per frequency and grid) ran 30x slower beside another process's multi-threaded
-OpenBLAS: a call split over two threads waits at its barrier for a descheduled thread
-while the neighbour's idle threads busy-wait on the cores (``benchmarks/blas_neighbour.py``
-reproduces it and measures the limit). So every study worker, the single-process path,
+per frequency and grid) ran more than ten times slower beside other processes'
+multi-threaded OpenBLAS: a call split over two threads waits at its barrier for a
+descheduled thread while the neighbours' idle threads busy-wait on the cores
+(``benchmarks/blas_neighbour.py`` reproduces it; figures in ``docs/measurements.md``). So every study worker, the single-process path,
 the designs and the polynomial designs limit BLAS to :func:`stage_threads` threads
 (one unless ``HEADROOM_BLAS_THREADS`` says otherwise); parallelism is by processes.
 

@@ -163,7 +163,7 @@ def design_cached(head, look: Directions, method: str, *, fs: float, length: int
            "design_version": DESIGN_VERSION}
 
     def compute():
-        with blas_threads():     # one thread: see sim.blas (30x slower beside a neighbour)
+        with blas_threads():     # one thread: multi-threaded BLAS stalls beside a neighbour
             weights = design_weights(method, head, freqs, look, transfer=transfer, **params)
             fir = fir_filters(weights, fs, length)
             wng, di = design_measures(head, freqs, look, weights, transfer,
