@@ -204,7 +204,7 @@ class TargetScorer:
     The fwSegSNR reference analysis and the SI-SDR reference statistics are computed
     once (:class:`sim.metrics.FwSegSnrReference`, :class:`sim.metrics.SiSdrReference`);
     :meth:`score` then checks the processed signal once and costs one STFT (fwSegSNR)
-    and two dot products (SI-SDR).
+    and three sums (SI-SDR).
 
     Parameters
     ----------
