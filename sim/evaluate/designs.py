@@ -23,6 +23,7 @@ from beamforming.measures import diffuse_matrix, directivity_index, white_noise_
 from beamforming.polynomial import SteeringRange
 from beamforming.polynomial_methods import POLYNOMIAL_METHODS, design_of
 from beamforming.registry import design_weights, method_params
+from sim.blas import blas_threads
 from sim.cache import Cache, key_of
 from sim.evaluate.keys import design_key, direction_key, polynomial_key
 from sim.geometry import Directions
@@ -139,10 +140,11 @@ def design_cached(head, look: Directions, method: str, *, fs: float, length: int
     key = design_key(head, look, method, params, fs, length)
 
     def compute():
-        weights = design_weights(method, head, freqs, look, transfer=transfer, **params)
-        fir = fir_filters(weights, fs, length)
-        wng, di = design_measures(head, freqs, look, weights, transfer,
-                                  params.get("grid_step_deg", 5.0))
+        with blas_threads():     # one thread: multi-threaded BLAS stalls beside a neighbour
+            weights = design_weights(method, head, freqs, look, transfer=transfer, **params)
+            fir = fir_filters(weights, fs, length)
+            wng, di = design_measures(head, freqs, look, weights, transfer,
+                                      params.get("grid_step_deg", 5.0))
         return {"weights": weights, "fir": fir, "wng_db": wng, "di_db": di}
 
     a = cache.get_or_compute("design", key, compute)
