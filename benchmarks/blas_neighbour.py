@@ -57,7 +57,7 @@ from sim.cache import Cache
 from sim.scenario import load_scenario
 from sim.scene import build_head
 from sim.study import design_beamformers, direction_key
-from sim.study.plan import run_plan
+from sim.evaluate.plan import run_plan
 seen = []
 gram = fast.gram
 

@@ -54,7 +54,7 @@ from sim.study import (  # noqa: E402
     run_study,
     source_rirs,
 )
-from sim.study.plan import run_plan  # noqa: E402
+from sim.evaluate.plan import run_plan  # noqa: E402
 from sim.study.scoring import DrySpectrum, effective_response  # noqa: E402
 
 F32 = np.float32
