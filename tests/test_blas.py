@@ -29,9 +29,12 @@ def test_blas_threads_applies_the_stage_limit_and_restores(monkeypatch):
         pytest.skip("no BLAS found by threadpoolctl")
     monkeypatch.delenv(BLAS_THREADS_ENV, raising=False)
     with blas_threads(2):
+        # two threads where a BLAS allows it: one started with OPENBLAS_NUM_THREADS=1,
+        # or a second copy loaded by another package, may stay at one
+        outer = _blas_threads()
         with blas_threads():                     # the stage default: one thread
             assert _blas_threads() == {1}
-        assert _blas_threads() == {2}            # restored on exit
+        assert _blas_threads() == outer          # restored on exit
         monkeypatch.setenv(BLAS_THREADS_ENV, "2")
         with blas_threads(1), blas_threads():
-            assert _blas_threads() == {2}
+            assert _blas_threads() == outer
