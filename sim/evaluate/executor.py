@@ -168,6 +168,14 @@ class _ProcessPool:
             # the one-line message).
             for proc in list((getattr(self.ex, "_processes", None) or {}).values()):
                 proc.terminate()
+            # A worker stopped while sending a result (an RIR is several pipe buffers)
+            # leaves the pool's manager thread in recv() waiting for the rest, and the
+            # interpreter joins that thread at exit: the run would never end. With this
+            # process's copy of the result pipe's write end closed as well, the read sees
+            # EOF once the workers are gone, and the manager marks the pool broken and ends.
+            writer = getattr(getattr(self.ex, "_result_queue", None), "_writer", None)
+            if writer is not None:
+                writer.close()
             self.ex.shutdown(wait=False, cancel_futures=False)
         else:
             self.ex.shutdown(wait=True, cancel_futures=True)
