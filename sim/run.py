@@ -38,6 +38,7 @@ from sim.checks import writable_dir
 from sim.cli import Interrupted, Parser, run_cli
 from sim.scenario import ScenarioError, load_scenario
 from sim.study.claims import claims
+from sim.study.markdown import pm
 from sim.study.engine import run_study
 from sim.study.tables import design_table
 from sim.study.asr import asr_table
@@ -86,12 +87,14 @@ def summary_text(result, wall_s: float) -> str:
     lines = [f"== {result.plan.name}: {result.info['n_scenes']} scenes, "
              f"{result.info['duration_s']:.1f} s of speech per source"
              f"{' (quick)' if result.info.get('quick') else ''} ==",
-             "fwSegSNR / dB, mean over interferer azimuths (+/- std)"]
+             "fwSegSNR / dB, mean over interferer azimuths (+/- 95 % interval over "
+             f"{result.plan.repetitions} repetition(s))"]
     for theta, part in s.groupby("theta_int_deg", sort=False):
         hdr = f"  theta_int = {theta:g} deg   " + "".join(f"{c:>16s}" for c in chans)
         lines.append(hdr)
         for _, r in part.iterrows():
-            cells = "".join(f"{r[f'{c}_db']:>9.2f} +/-{r[f'{c}_std_db']:4.2f}" for c in chans)
+            cells = "".join(f"{pm(r[f'{c}_db'], r[f'{c}_ci95_low_db'], r[f'{c}_ci95_high_db']):>16s}"
+                            for c in chans)
             lines.append(f"    az {r.target_azimuth_deg:5.0f} deg        {cells}")
         means = "".join(f"{part[f'{c}_db'].mean():>16.2f}" for c in chans)
         lines.append(f"    mean                {means}")
@@ -99,7 +102,7 @@ def summary_text(result, wall_s: float) -> str:
         lines += _asr_lines(result)
     design = design_table(result) if len(result.design_curves) else None
     lines.append("Claims of the study, tested on these data:")
-    for c in claims(s, design):
+    for c in claims(s, design, result.scenes):
         mark = {True: "REPRODUCED", False: "NOT reproduced", None: "n/a"}[c["reproduced"]]
         lines.append(f"  [{mark}] {c['claim']}\n      {c['evidence']}")
     if result.files:

@@ -18,6 +18,7 @@ import pandas as pd
 import pytest
 
 from sim.cache import Cache
+from sim.study.tables import summary_table
 from sim.evaluate.designs import design_cached
 from sim.head.base import frontmost_mic
 from sim.metrics import fwsegsnr, si_sdr
@@ -45,6 +46,17 @@ FWSEGSNR_COLUMNS = [
     "rlsfi_2d_std_db", "rlsfi_2d_min_db", "rlsfi_2d_max_db",
     "input_si_sdr_db", "rlsfi_1d_si_sdr_db", "rlsfi_2d_si_sdr_db",
 ]
+#: fwsegsnr.csv: the golden columns with the 95 % intervals over the repetitions after
+#: the spreads, and the target's DRR / C50 per channel after the other metrics.
+CHANNELS = ("input", "rlsfi_1d", "rlsfi_2d")
+REPORT_COLUMNS = (FWSEGSNR_COLUMNS[:14]
+                  + [f"{c}_ci95_{b}_db" for c in CHANNELS for b in ("low", "high")]
+                  + FWSEGSNR_COLUMNS[14:]
+                  + [f"{c}_{k}_db" for k in ("drr", "c50") for c in CHANNELS])
+#: Repetitions of the quick fixture (the scenario asks for 3; 2 keep the suite short
+#: and still give an interval). The golden table is the first repetition's: its seed
+#: is the scenario's own (sim.evaluate.plan.repetition_seed).
+QUICK_REPETITIONS = 2
 
 #: Margins by which the 2-D output must beat the 1-D output and the input at every
 #: (theta_int, target azimuth) of the quick run. Measured (15 s of speech, rigid-sphere
@@ -67,10 +79,17 @@ GOLDEN_ATOL_DB = 5e-5
 
 
 # ------------------------------------------------------------------------ fixtures
+def _quick_scenario():
+    """The study scenario with :data:`QUICK_REPETITIONS` repetitions."""
+    sc = load_scenario(SCENARIO)
+    return sc.model_copy(update={"study": sc.study.model_copy(
+        update={"repetitions": QUICK_REPETITIONS})})
+
+
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     base = tmp_path_factory.mktemp("study")
-    res = run_study(load_scenario(SCENARIO), quick=True, out_dir=base / "out",
+    res = run_study(_quick_scenario(), quick=True, out_dir=base / "out",
                     progress=False, cache=Cache(base / "cache"))
     return res, base / "out"
 
@@ -165,8 +184,15 @@ def test_quick_run_2d_beats_1d_and_input(quick):
 def test_quick_run_scene_table(quick):
     res, _ = quick
     df = res.scenes
-    assert len(df) == 84
-    assert list(df.columns[:3]) == ["theta_int_deg", "target_azimuth_deg", "interferer_azimuth_deg"]
+    assert len(df) == 84 * QUICK_REPETITIONS
+    assert list(df.columns[:4]) == ["repetition", "theta_int_deg", "target_azimuth_deg",
+                                    "interferer_azimuth_deg"]
+    # the beamformers' reverberation (sim.evaluate.scorer.response_measures): the 1-D
+    # output's DRR far below the microphone's (measured -13..-9 dB vs -2..+3 dB: its
+    # sidelobes collect the reverberation), the 2-D output's above it (+8..+11 dB)
+    assert (df.rlsfi_1d_drr_db < df.input_drr_db - 5).all()
+    assert (df.rlsfi_2d_drr_db > df.input_drr_db + 4).all()
+    assert (df.rlsfi_2d_c50_db > df.input_c50_db).all()
     for c in ("input_db", "rlsfi_1d_db", "rlsfi_2d_db", "input_si_sdr_db",
               "rlsfi_1d_si_sdr_db", "rlsfi_2d_si_sdr_db"):
         assert np.isfinite(df[c]).all()
@@ -181,12 +207,20 @@ def test_quick_run_scene_table(quick):
 def test_fwsegsnr_csv_columns_exact(quick):
     _, out = quick
     got = pd.read_csv(out / "fwsegsnr.csv")
-    assert list(got.columns) == FWSEGSNR_COLUMNS
+    assert list(got.columns) == REPORT_COLUMNS
     assert len(got) == 14
+    assert (got.rlsfi_2d_ci95_low_db < got.rlsfi_2d_db).all()
+    assert (got.rlsfi_2d_db < got.rlsfi_2d_ci95_high_db).all()
+    gains = pd.read_csv(out / "gains.csv")
+    assert list(gains.columns[:6]) == ["theta_int_deg", "target_azimuth_deg", "method",
+                                       "gain_db", "ci95_low_db", "ci95_high_db"]
+    assert len(gains) == 28 and (gains.n_repetitions == QUICK_REPETITIONS).all()
+    assert ((gains.ci95_low_db < gains.gain_db) & (gains.gain_db < gains.ci95_high_db)).all()
+    assert " ± " in (out / "fwsegsnr.md").read_text()
     for name in ("fwsegsnr.md", "fwsegsnr.png", "design_wng_di.png", "design_wng_di.csv",
                  "results.csv", "results.parquet", "paper_comparison.md"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
-    assert len(pd.read_parquet(out / "results.parquet")) == 84
+    assert len(pd.read_parquet(out / "results.parquet")) == 84 * QUICK_REPETITIONS
     d = pd.read_csv(out / "design_wng_di.csv")
     assert d.freq_hz.min() >= 300 and d.freq_hz.max() <= 5000
     assert {"di_1d_db", "wng_1d_db", "di_2d_db", "wng_2d_db"} <= set(d.columns)
@@ -206,7 +240,7 @@ def test_run_info_is_deterministic_and_g_is_not_cached(quick, tmp_path):
     assert set(timings) == {"timings_s", "cache"} and timings["timings_s"]["designs_s"] > 0
     assert set(res.info["cache"]["by_kind"]) == {"design", "rir"}
     # the same run again, from the warm cache, writes the same run_info.json bytes
-    again = run_study(load_scenario(SCENARIO), quick=True, out_dir=tmp_path, progress=False,
+    again = run_study(_quick_scenario(), quick=True, out_dir=tmp_path, progress=False,
                       cache=Cache(res.info["cache"]["dir"]))
     assert again.info["cache"]["misses"] == 0
     assert (tmp_path / "run_info.json").read_bytes() == (out / "run_info.json").read_bytes()
@@ -259,12 +293,13 @@ def test_golden_table(quick):
     ``HEADROOM_UPDATE_GOLDEN=1 python -m pytest tests/test_experiment.py -k golden``.
     """
     res, out = quick
-    got = res.summary().drop(columns=["n_interferer_positions"])
-    assert list(got.columns) == FWSEGSNR_COLUMNS
+    # fwsegsnr.csv is the summary (over the repetitions) at 4 decimals
+    every = res.summary().drop(columns=["n_interferer_positions"])
+    np.testing.assert_allclose(pd.read_csv(out / "fwsegsnr.csv").to_numpy(),
+                               every[REPORT_COLUMNS].to_numpy(), atol=5e-5 + 1e-9, rtol=0)
+    first = res.scenes[res.scenes.repetition == 0]
+    got = summary_table(first)[FWSEGSNR_COLUMNS]
     _golden_cross_checks(got)
-    # fwsegsnr.csv is this table at 4 decimals
-    np.testing.assert_allclose(pd.read_csv(out / "fwsegsnr.csv").to_numpy(), got.to_numpy(),
-                               atol=5e-5 + 1e-9, rtol=0)
     if os.environ.get("HEADROOM_UPDATE_GOLDEN"):
         GOLDEN.parent.mkdir(parents=True, exist_ok=True)
         got.to_csv(GOLDEN, index=False, float_format="%.6f")

@@ -26,6 +26,7 @@ METHODS = ("rlsfi_1d", "rlsfi_2d")
 def _scenario(tmp_path: Path, target: str | None = None, name="asr.yaml") -> Path:
     text = SCENARIO.read_text().replace("metrics: [fwsegsnr, si_sdr]",
                                         "metrics: [fwsegsnr, si_sdr, asr]")
+    text = text.replace("repetitions: 3", "repetitions: 2")     # keeps the suite short
     if target is not None:
         text = text.replace("target: builtin:slt", f"target: {target}")
     p = tmp_path / name
@@ -48,7 +49,16 @@ def run(tmp_path_factory):
 def test_asr_csv_long_form(run):
     res, out, _ = run
     t = pd.read_csv(out / "asr.csv")
-    assert list(t.columns) == ["theta_int_deg", "target_azimuth_deg", "signal", *ASR_SCORES]
+    assert list(t.columns) == ["theta_int_deg", "target_azimuth_deg", "signal", *ASR_SCORES,
+                               "n_utterances", "ci95_low", "ci95_high"]
+    # two repetitions, each with its own utterances: their sum per row; the Wilson
+    # interval holds the estimate
+    per_rep = res.scenes.groupby("repetition").asr_n_utterances.first()
+    assert len(per_rep) == 2 and (t.n_utterances == per_rep.sum()).all()
+    assert ((t.ci95_low <= t.keyword_accuracy) & (t.keyword_accuracy <= t.ci95_high)).all()
+    d = pd.read_csv(out / "asr_differences.csv")
+    assert set(d.condition) == {"theta_int = 90 deg", "theta_int = 73.3 deg", "all scenes"}
+    assert ((d.ci95_low <= d.difference) & (d.difference <= d.ci95_high)).all()
     sig = ["dry", "target_image", "input", "rlsfi_1d", "rlsfi_1d_target_image", "rlsfi_2d",
            "rlsfi_2d_target_image"]
     assert asr_signals(METHODS) == sig

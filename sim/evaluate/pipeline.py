@@ -54,7 +54,8 @@ def eval_inputs(head, plan: StudyPlan, rirs: Mapping, dry: Mapping, firs: Mappin
     inputs = EvalInputs(rirs=dict(rirs), firs={**firs, **firs_of(per_scene.designs)},
                         dry=dict(dry), n=n, fs=int(plan.fs), metrics=tuple(plan.metrics),
                         ref_mic=frontmost_mic(head), n_mics=head.n_mics, seed=int(plan.seed),
-                        noise_stds=per_scene.noise_stds)
+                        noise_stds=per_scene.noise_stds, reference=plan.reference,
+                        reference_early_s=plan.reference_early_s)
     inputs.mic_renders = mic_renders(inputs, scene_sources(plan.scenes), executor)
     return inputs
 

@@ -4,7 +4,7 @@ every runner shares."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -14,10 +14,12 @@ from sim.evaluate.keys import position_key
 from sim.geometry import Directions
 from sim.metrics import METRICS
 from sim.mix import level
+from sim.scenario import derive_seed
 from sim.scene import speech_seed
 from sim.speech import speech_signal
 
 __all__ = ["DEFAULT_METRICS", "KNOWN_METRICS", "StudyScene", "StudyPlan", "column",
+           "repetition_seed", "repetition_plan", "repetition_scenario",
            "split_column", "study_plan", "run_plan", "dry_signals",
            "check_study_memory", "mic_render_bytes", "sphere_grid_size"]
 
@@ -96,7 +98,10 @@ class StudyPlan:
     mismatch: Any = None
     self_noise_snr_db: float | None = None
     source_directivity: Any = "omni"     # pattern name or DirectivitySpec, facing the head
-
+    repetitions: int = 1                 # independent runs of the grid, one seed each
+    repetition: int = 0                  # which of them this plan is
+    reference: str = "image"             # the metrics' reference: "image" or "direct"
+    reference_early_s: float = 0.05      # "direct": early part kept after the direct sound, s
 
 
 def study_plan(scenario, quick: bool = False) -> StudyPlan:
@@ -143,7 +148,29 @@ def study_plan(scenario, quick: bool = False) -> StudyPlan:
         methods=bf.names, method_params=bf.method_params(), fir_length=int(bf.fir_length),
         metrics=metrics,
         mismatch=scenario.head.mismatch, self_noise_snr_db=scenario.head.self_noise_snr_db,
-        source_directivity=_directivity(scenario.study.directivity_spec))
+        source_directivity=_directivity(scenario.study.directivity_spec),
+        repetitions=int(scenario.study.repetitions), reference=scenario.study.reference,
+        reference_early_s=float(scenario.study.reference_early_s))
+
+
+def repetition_seed(seed: int, repetition: int) -> int:
+    """The scenario seed of a repetition: the seed itself for the first (so one
+    repetition is the run of before), ``derive_seed(seed, "repetition", r)`` after."""
+    return int(seed) if repetition == 0 else derive_seed(int(seed), "repetition", repetition)
+
+
+def repetition_scenario(scenario, repetition: int):
+    """The scenario with its seed replaced by :func:`repetition_seed` (the room's tail,
+    the speech and every draw follow it)."""
+    return scenario.model_copy(update={"seed": repetition_seed(scenario.seed, repetition)})
+
+
+def repetition_plan(plan: StudyPlan, repetition: int) -> StudyPlan:
+    """The plan of one repetition: its seed and its sources' speech seeds (as
+    :func:`sim.scene.speech_seed` derives them from the repetition's seed)."""
+    seed = repetition_seed(plan.seed, repetition)
+    seeds = {name: derive_seed(seed, "speech", name) for name in plan.speech_seeds}
+    return replace(plan, seed=seed, speech_seeds=seeds, repetition=int(repetition))
 
 
 def dry_signals(plan: StudyPlan) -> dict[str, np.ndarray]:

@@ -31,7 +31,7 @@ from sim.asr import asr_score, direct_path_delay
 from sim.evaluate.keys import direction_key
 from sim.evaluate.plan import column, mic_render_bytes
 from sim.evaluate.scene_designs import scene_noise
-from sim.evaluate.scorer import MetricScorer
+from sim.evaluate.scorer import MetricScorer, early_response
 from sim.selfnoise import noise_output
 from sim.study.asr import image_signal, score_columns
 from sim.study.scoring import effective_response, render
@@ -112,6 +112,9 @@ class EvalInputs:
         The self-noise of scene ``i`` is drawn from ``derive_seed(seed, noise_tag, i)``.
     asr_utterances : dict or None
         ``{target name: utterances}`` when the metrics hold ``asr``.
+    reference, reference_early_s : str, float
+        The metrics' reference (:data:`sim.evaluate.scorer.REFERENCES`) and the early
+        part (s) the ``direct`` one keeps.
     mic_renders : dict
         ``{(source name, position key): (n,)}`` renders at the reference microphone.
     """
@@ -128,6 +131,8 @@ class EvalInputs:
     noise_stds: dict | None = None
     noise_tag: str = "self_noise"
     asr_utterances: dict | None = None
+    reference: str = "image"
+    reference_early_s: float = 0.05
     mic_renders: dict = field(default_factory=dict)
 
 
@@ -191,7 +196,12 @@ def score_unit(inputs: EvalInputs, unit: Unit) -> list[SceneScores]:
     """Score every scene of ``unit`` (see the module docstring)."""
     ch = unit.channel
     y_t = _source_render(inputs, ch, unit.target, unit.target_position)
-    scorer = MetricScorer(y_t, inputs.fs, inputs.metrics)
+    ref = y_t
+    if inputs.reference == "direct":
+        h = early_response(channel_response(inputs, ch, unit.target_position), inputs.fs,
+                           inputs.reference_early_s)
+        ref = render(inputs.dry[unit.target], h, inputs.n)
+    scorer = MetricScorer(ref, inputs.fs, inputs.metrics)
     asr = None
     if "asr" in inputs.metrics:          # the target alone through this channel: a ceiling
         utts = inputs.asr_utterances[unit.target]

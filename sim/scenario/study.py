@@ -8,7 +8,7 @@ the FIR length that realises every design.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
 
@@ -23,6 +23,8 @@ __all__ = ["StudyConfig", "BeamformerConfig", "DEFAULT_METHODS", "SHARED_PARAMS"
 
 #: The methods of a scenario without a ``methods`` list: the study's two designs.
 DEFAULT_METHODS = ("rlsfi_1d", "rlsfi_2d")
+#: Most repetitions of a study grid a scenario may ask for (each one is a full run).
+MAX_REPETITIONS = 50
 #: Section-level parameters that apply to every listed method that has them.
 SHARED_PARAMS = ("wng_db", "beamwidth_deg", "grid_step_deg")
 
@@ -41,6 +43,15 @@ class StudyConfig(Section):
     target_level_db: float = Field(0.0, ge=-MAX_LEVEL_DB, le=MAX_LEVEL_DB)
     interferer_level_db: float = Field(0.0, ge=-MAX_LEVEL_DB, le=MAX_LEVEL_DB)
     source_directivity: Any = "omni"      # a pattern name or a directivity section
+    #: Independent repetitions of the grid, each with its own seed (speech material,
+    #: diffuse tail, random draws; :func:`sim.evaluate.plan.repetition_seed`); the 95 %
+    #: intervals of the report are t intervals over them (:mod:`sim.stats`).
+    repetitions: int = Field(1, ge=1, le=MAX_REPETITIONS)
+    #: The metrics' reference: ``image`` (the target's reverberant image in the same
+    #: channel, the study's) or ``direct`` (its direct path and early reflections up to
+    #: ``reference_early_s`` after the direct sound, through the same channel).
+    reference: Literal["image", "direct"] = "image"
+    reference_early_s: float = Field(0.05, gt=0, le=0.5)
 
     @field_validator("source_directivity", mode="before")
     @classmethod

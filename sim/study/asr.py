@@ -16,9 +16,17 @@ One set of utterances serves every channel: those that still end inside the sign
 under the largest delay of the run.
 
 Per-scene columns ``<signal>_keyword_accuracy``, ``<signal>_word_accuracy``,
-``<signal>_wer`` (fractions); :func:`asr_table` averages them over the interferer
-positions into the long form of ``asr.csv``. Every scene of a target position holds
-the same utterances, so that mean equals the pooled score.
+``<signal>_wer`` (fractions) and ``asr_n_utterances``; :func:`asr_table` averages them
+over the interferer positions and the repetitions into the long form of ``asr.csv``.
+
+Within one repetition every scene of a target source scores the same utterances (the
+target's dry signal is one per source name); each repetition draws new ones (its own
+speech seed). So the independent material of a row is the distinct utterances, summed
+over the repetitions (``n_utterances``), and the Wilson interval of the keyword
+accuracy counts two keywords (letter, digit) per distinct utterance, with the mean
+accuracy over the row's scenes. Differences between signals are paired by repetition
+(the same utterances and scenes): the t interval over the repetitions of each
+repetition's mean difference (:func:`asr_differences`).
 """
 
 from __future__ import annotations
@@ -31,14 +39,19 @@ import pandas as pd
 
 from beamforming.colours import method_colour, method_label
 from sim.asr import AsrScore, Utterance, check_transcripts, target_utterances
-from sim.study.tables import channels, theta_panels
+from sim.stats import mean_interval, proportion_interval
+from sim.study.tables import KEYS, channels, theta_panels
 
 __all__ = ["ASR_SCORES", "asr_columns", "asr_figure", "asr_markdown", "asr_signals",
-           "asr_table", "check_study_transcripts", "image_signal", "score_columns",
+           "asr_table", "asr_differences", "check_study_transcripts", "N_UTTERANCES", "image_signal", "score_columns",
            "study_utterances"]
 
 #: The scores of every recognised signal (fractions; WER may exceed 1).
 ASR_SCORES = ("keyword_accuracy", "word_accuracy", "wer")
+#: Per-scene column: the utterances every signal of the scene was scored on.
+N_UTTERANCES = "asr_n_utterances"
+#: Keywords per GRID utterance (the letter and the digit).
+KEYWORDS_PER_UTTERANCE = 2
 
 
 def image_signal(channel: str) -> str:
@@ -57,7 +70,7 @@ def asr_signals(methods: Sequence[str]) -> list[str]:
 
 def asr_columns(methods: Sequence[str]) -> list[str]:
     """The per-scene columns of the metric, in order."""
-    return [f"{s}_{k}" for s in asr_signals(methods) for k in ASR_SCORES]
+    return [f"{s}_{k}" for s in asr_signals(methods) for k in ASR_SCORES] + [N_UTTERANCES]
 
 
 def score_columns(signal: str, score: AsrScore) -> dict[str, float]:
@@ -105,19 +118,57 @@ def check_study_transcripts(plan) -> None:
 # =====================================================================================
 # reports
 # =====================================================================================
+def _distinct_utterances(part: pd.DataFrame) -> int:
+    """Distinct utterances of a row's scenes: one set per repetition."""
+    rep = part["repetition"] if "repetition" in part else pd.Series(0, index=part.index)
+    return int(part[N_UTTERANCES].groupby(rep).first().sum())
+
+
 def asr_table(scenes: pd.DataFrame, methods: Sequence[str]) -> pd.DataFrame:
     """Long form of ``asr.csv``: ``theta_int_deg, target_azimuth_deg, signal,
-    keyword_accuracy, word_accuracy, wer`` (means over the interferer positions)."""
-    keys = ["theta_int_deg", "target_azimuth_deg"]
-    means = scenes.groupby(keys, sort=False)[asr_columns(methods)].mean().reset_index()
-    means = means.sort_values(keys, ascending=[False, True], kind="stable")
+    keyword_accuracy, word_accuracy, wer`` (means over the interferer positions and
+    the repetitions), ``n_utterances`` (distinct utterances scored) and the Wilson
+    95 % interval of the keyword accuracy, ``ci95_low, ci95_high`` (see the module
+    docstring)."""
     rows = []
-    for _, r in means.iterrows():
+    for (theta, az), part in scenes.groupby(KEYS, sort=False):
+        n = _distinct_utterances(part)
         for s in asr_signals(methods):
-            rows.append({"theta_int_deg": r.theta_int_deg,
-                         "target_azimuth_deg": r.target_azimuth_deg, "signal": s,
-                         **{k: r[f"{s}_{k}"] for k in ASR_SCORES}})
-    return pd.DataFrame(rows, columns=keys + ["signal", *ASR_SCORES])
+            mean = {k: float(part[f"{s}_{k}"].mean()) for k in ASR_SCORES}
+            trials = KEYWORDS_PER_UTTERANCE * n
+            iv = proportion_interval(int(round(mean["keyword_accuracy"] * trials)), trials)
+            rows.append({"theta_int_deg": theta, "target_azimuth_deg": az, "signal": s,
+                         **mean, "n_utterances": n, "ci95_low": iv.low, "ci95_high": iv.high})
+    out = pd.DataFrame(rows, columns=KEYS + ["signal", *ASR_SCORES, "n_utterances",
+                                             "ci95_low", "ci95_high"])
+    return out.sort_values(KEYS, ascending=[False, True], kind="stable").reset_index(drop=True)
+
+
+def asr_differences(scenes: pd.DataFrame, methods: Sequence[str]) -> pd.DataFrame:
+    """Keyword-accuracy differences between the signals (each method minus the input,
+    and each later method minus each earlier one), per interferer elevation and over
+    all scenes, with the paired 95 % interval: the t interval over the repetitions of
+    each repetition's mean difference over its scenes.
+
+    Columns ``condition, signal, minus, difference, ci95_low, ci95_high,
+    n_repetitions, n_scenes``.
+    """
+    chans = channels(methods)
+    pairs = [(b, a) for i, a in enumerate(chans) for b in chans[i + 1:]]
+    conds = [(f"theta_int = {t:g} deg", scenes[scenes.theta_int_deg == t])
+             for t in dict.fromkeys(scenes.theta_int_deg)] + [("all scenes", scenes)]
+    rows = []
+    for title, part in conds:
+        rep = part["repetition"] if "repetition" in part else pd.Series(0, index=part.index)
+        for b, a in pairs:
+            d = (part[f"{b}_keyword_accuracy"] - part[f"{a}_keyword_accuracy"]).groupby(rep)
+            iv = mean_interval(d.mean().to_numpy())
+            rows.append({"condition": title, "signal": b, "minus": a,
+                         "difference": float(part[f"{b}_keyword_accuracy"].mean()
+                                             - part[f"{a}_keyword_accuracy"].mean()),
+                         "ci95_low": iv.low, "ci95_high": iv.high, "n_repetitions": iv.n,
+                         "n_scenes": len(part)})
+    return pd.DataFrame(rows)
 
 
 def _label(signal: str) -> str:
@@ -129,13 +180,18 @@ def _label(signal: str) -> str:
     return method_label(signal)
 
 
-def asr_markdown(table: pd.DataFrame, methods: Sequence[str]) -> str:
-    """Keyword / word accuracy per target azimuth and signal, in %, as Markdown."""
+def asr_markdown(table: pd.DataFrame, methods: Sequence[str],
+                 differences: pd.DataFrame | None = None) -> str:
+    """Keyword / word accuracy per target azimuth and signal, in %, as Markdown; with
+    ``differences`` (:func:`asr_differences`) the paired differences too."""
     sigs = asr_signals(methods)
     lines = ["# Speech recognition per target azimuth", "",
              "Keyword accuracy (letter and digit) / word accuracy in %, recognised with "
              "pocketsphinx and the GRID grammar; mean over the interferer azimuths. "
-             "'target alone': the target image without the interferer (a ceiling).", ""]
+             "'target alone': the target image without the interferer (a ceiling). "
+             "[low, high]: the Wilson 95 % interval of the keyword accuracy over the "
+             f"row's distinct utterances ({int(table.n_utterances.min())}.."
+             f"{int(table.n_utterances.max())} per row, two keywords each).", ""]
     for theta, part in table.groupby("theta_int_deg", sort=False):
         lines += [f"## theta_int = {theta:g} deg", "",
                   "| target azimuth / deg | " + " | ".join(_label(s) for s in sigs) + " |",
@@ -143,12 +199,24 @@ def asr_markdown(table: pd.DataFrame, methods: Sequence[str]) -> str:
         for az, rows in part.groupby("target_azimuth_deg", sort=False):
             r = rows.set_index("signal")
             lines.append(f"| {az:g} | " + " | ".join(
-                f"{100 * r.loc[s, 'keyword_accuracy']:.1f} / "
+                f"{100 * r.loc[s, 'keyword_accuracy']:.1f} "
+                f"[{100 * r.loc[s, 'ci95_low']:.0f}, {100 * r.loc[s, 'ci95_high']:.0f}] / "
                 f"{100 * r.loc[s, 'word_accuracy']:.1f}" for s in sigs) + " |")
         m = part.groupby("signal", sort=False)[["keyword_accuracy", "word_accuracy"]].mean()
         lines.append("| **mean** | " + " | ".join(
             f"**{100 * m.loc[s, 'keyword_accuracy']:.1f} / "
             f"{100 * m.loc[s, 'word_accuracy']:.1f}**" for s in sigs) + " |")
+        lines.append("")
+    if differences is not None:
+        lines += ["## Differences between signals", "",
+                  "Keyword accuracy of one signal minus another's, percentage points, with "
+                  "the paired 95 % interval (t over the repetitions; NaN for one).", "",
+                  "| condition | signal | minus | difference / pp | 95 % interval / pp |",
+                  "| --- | --- | --- | ---: | ---: |"]
+        for r in differences.itertuples():
+            lines.append(f"| {r.condition} | {_label(r.signal)} | {_label(r.minus)} | "
+                         f"{100 * r.difference:+.1f} | [{100 * r.ci95_low:+.1f}, "
+                         f"{100 * r.ci95_high:+.1f}] |")
         lines.append("")
     return "\n".join(lines)
 

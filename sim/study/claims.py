@@ -1,14 +1,16 @@
 """The study's claims, each tested on our data (the evidence sentences are computed
-from the summary and design tables)."""
+from the per-scene, summary and design tables); the fwSegSNR claims are decided with
+95 % intervals over the study's repetitions and an equivalence test (:mod:`sim.stats`)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 
-from sim.study.tables import CHANNELS
+from sim.stats import Interval, equivalent, mean_interval
+from sim.study.tables import CHANNELS, KEYS
 
-__all__ = ["claims"]
+__all__ = ["EQUIVALENCE_MARGIN_DB", "claims"]
 
 
 def _crossing(f, d, level):
@@ -18,57 +20,101 @@ def _crossing(f, d, level):
     return float(f[idx[-1] + 1]) if idx.size else float("nan")
 
 
+#: Equivalence margin of "the 2-D gain does not shrink", dB: half of the 1-D gain's
+#: change the study reports (2.14 -> 1.11 dB), so that "does not shrink" means "changes
+#: by less than half of what the 1-D gain loses".
+EQUIVALENCE_MARGIN_DB = 0.5
+
+
+def _per_repetition(scenes: pd.DataFrame, values: pd.Series) -> np.ndarray:
+    """Mean of ``values`` over the scenes of each repetition (one value per repetition)."""
+    rep = scenes["repetition"] if "repetition" in scenes else pd.Series(0, index=scenes.index)
+    return values.groupby(rep, sort=True).mean().to_numpy()
+
+
+def _positive(iv: Interval) -> bool:
+    """Above 0 at 95 % (the estimate alone without an interval)."""
+    return bool(iv.low > 0) if np.isfinite(iv.low) else bool(iv.estimate > 0)
+
+
+def _beats_claim(scenes: pd.DataFrame) -> dict:
+    """2-D above 1-D and above the input in every (theta_int, target azimuth) row, each
+    difference's 95 % interval over the repetitions above 0."""
+    d21, d20 = [], []
+    for _, part in scenes.groupby(KEYS, sort=False):
+        d21.append(mean_interval(_per_repetition(part, part.rlsfi_2d_db - part.rlsfi_1d_db)))
+        d20.append(mean_interval(_per_repetition(part, part.rlsfi_2d_db - part.input_db)))
+    n21, n20 = sum(map(_positive, d21)), sum(map(_positive, d20))
+    w21, w20 = min(d21, key=lambda i: i.estimate), min(d20, key=lambda i: i.estimate)
+    return {
+        "claim": "The 2-D design beats the 1-D design and the input at every target azimuth "
+                 "and both interferer elevations",
+        "reproduced": bool(n21 == len(d21) and n20 == len(d20)),
+        "evidence": f"2-D > 1-D with the 95 % interval above 0 in {n21}/{len(d21)} rows "
+                    f"(smallest margin {w21.text(2, sign=True)} dB), 2-D > input in "
+                    f"{n20}/{len(d20)} rows (smallest margin {w20.text(2, sign=True)} dB)"}
+
+
+def _elevation_claims(scenes: pd.DataFrame, t_out: float, margin_db: float) -> list[dict]:
+    """The 1-D gain shrinks out of the design plane (95 % interval of the change below
+    0); the 2-D gain does not (TOST within the margin) or shrinks less than the 1-D."""
+    a = scenes[np.isclose(scenes.theta_int_deg, 90.0)]
+    b = scenes[np.isclose(scenes.theta_int_deg, t_out)]
+    common = sorted(set(a.target_azimuth_deg) & set(b.target_azimuth_deg))
+    a, b = a[a.target_azimuth_deg.isin(common)], b[b.target_azimuth_deg.isin(common)]
+    g = {(m, t): _per_repetition(p, p[f"{m}_db"] - p.input_db)
+         for m in ("rlsfi_1d", "rlsfi_2d") for t, p in (("in", a), ("out", b))}
+    d1 = g[("rlsfi_1d", "out")] - g[("rlsfi_1d", "in")]
+    d2 = g[("rlsfi_2d", "out")] - g[("rlsfi_2d", "in")]
+    iv1, iv2, iv21 = mean_interval(d1), mean_interval(d2), mean_interval(d2 - d1)
+    shrinks = bool(iv1.high < 0) if np.isfinite(iv1.high) else bool(iv1.estimate < 0)
+    same, p = equivalent(d2, margin_db)
+    less = _positive(iv21)
+    txt = {k: mean_interval(v).text(2) for k, v in g.items()}
+    n = f"{len(d1)} repetition{'s' if len(d1) != 1 else ''}"
+    return [{
+        "claim": f"The 1-D gain (1-D minus input) shrinks when the interferer leaves the "
+                 f"design plane (theta_int {t_out:g} vs 90 deg)",
+        "reproduced": shrinks,
+        "evidence": f"mean 1-D gain {txt[('rlsfi_1d', 'in')]} dB at 90 deg, "
+                    f"{txt[('rlsfi_1d', 'out')]} dB at {t_out:g} deg (change "
+                    f"{iv1.text(2, sign=True)} dB, 95 % intervals over {n}; criterion: the "
+                    f"change's interval below 0); study: 2.14 -> 1.11 dB (-1.03 dB)"}, {
+        "claim": "The 2-D gain does not shrink (or shrinks less than the 1-D gain) when "
+                 "the interferer leaves the design plane",
+        "reproduced": bool(same or less),
+        "evidence": f"mean 2-D gain {txt[('rlsfi_2d', 'in')]} dB at 90 deg, "
+                    f"{txt[('rlsfi_2d', 'out')]} dB at {t_out:g} deg (change "
+                    f"{iv2.text(2, sign=True)} dB vs 1-D {iv1.text(2, sign=True)} dB); "
+                    f"'does not shrink' {'holds' if same else 'is not shown'}: equivalence "
+                    f"test (TOST) within +/-{margin_db:g} dB, p = {p:.3f}; 2-D change minus "
+                    f"1-D change {iv21.text(2, sign=True)} dB "
+                    f"({'above' if less else 'not above'} 0 at 95 %); study: 7.39 -> "
+                    f"7.46 dB (+0.07 dB)"}]
+
+
 def claims(summary: pd.DataFrame, design: pd.DataFrame | None = None,
-           tolerance_db: float = 0.25) -> list[dict]:
-    """The study's claims, each tested on our data.
+           scenes: pd.DataFrame | None = None,
+           margin_db: float = EQUIVALENCE_MARGIN_DB) -> list[dict]:
+    """The study's claims, each tested on our data with the 95 % intervals over the
+    repetitions (:mod:`sim.stats`; the estimates alone for a single repetition).
 
     Returns a list of ``{"claim", "reproduced" (bool or None), "evidence"}``.
-    ``tolerance_db`` is the margin within which "does not shrink" still holds.
+    ``scenes``: the per-scene table (with its ``repetition`` column); without it the
+    fwSegSNR claims are tested on the summary's rows as one repetition.
+    ``margin_db``: the equivalence margin of "does not shrink".
     """
     out = []
     have = {f"{c}_db" for c in CHANNELS} <= set(summary.columns)
     if not have:
         return [{"claim": "fwSegSNR claims", "reproduced": None,
                  "evidence": "the 1-D and 2-D designs were not both evaluated"}]
-    s = summary
-    m1 = (s.rlsfi_2d_db - s.rlsfi_1d_db)
-    m0 = (s.rlsfi_2d_db - s.input_db)
-    ok = bool((m1 > 0).all() and (m0 > 0).all())
-    out.append({
-        "claim": "The 2-D design beats the 1-D design and the input at every target azimuth "
-                 "and both interferer elevations",
-        "reproduced": ok,
-        "evidence": f"2-D > 1-D in {(m1 > 0).sum()}/{len(s)} rows (smallest margin "
-                    f"{m1.min():+.2f} dB), 2-D > input in {(m0 > 0).sum()}/{len(s)} rows "
-                    f"(smallest margin {m0.min():+.2f} dB)"})
+    s = summary if scenes is None else scenes
+    out.append(_beats_claim(s))
     thetas = sorted(s.theta_int_deg.unique())
     if len(thetas) >= 2 and any(abs(t - 90) < 1e-6 for t in thetas):
-        t_in = 90.0
         t_out = min((t for t in thetas if abs(t - 90) > 1e-6), key=lambda t: abs(t - 73.3))
-        a = s[np.isclose(s.theta_int_deg, t_in)].set_index("target_azimuth_deg")
-        b = s[np.isclose(s.theta_int_deg, t_out)].set_index("target_azimuth_deg")
-        common = a.index.intersection(b.index)
-        a, b = a.loc[common], b.loc[common]
-        g1_in, g1_out = (a.rlsfi_1d_db - a.input_db), (b.rlsfi_1d_db - b.input_db)
-        g2_in, g2_out = (a.rlsfi_2d_db - a.input_db), (b.rlsfi_2d_db - b.input_db)
-        d1 = float((g1_out - g1_in).mean())
-        d2 = float((g2_out - g2_in).mean())
-        n1 = int((g1_out < g1_in).sum())
-        out.append({
-            "claim": f"The 1-D gain (1-D minus input) shrinks when the interferer leaves the "
-                     f"design plane (theta_int {t_out:g} vs 90 deg)",
-            "reproduced": d1 < 0,
-            "evidence": f"mean 1-D gain {g1_in.mean():.2f} dB at 90 deg, {g1_out.mean():.2f} dB "
-                        f"at {t_out:g} deg (change {d1:+.2f} dB; smaller at {n1}/{len(common)} "
-                        f"target azimuths); study: 2.14 -> 1.11 dB (-1.03 dB)"})
-        out.append({
-            "claim": "The 2-D gain does not shrink (or shrinks less than the 1-D gain) when "
-                     "the interferer leaves the design plane",
-            "reproduced": (d2 >= -tolerance_db) or (d2 > d1),
-            "evidence": f"mean 2-D gain {g2_in.mean():.2f} dB at 90 deg, {g2_out.mean():.2f} dB "
-                        f"at {t_out:g} deg (change {d2:+.2f} dB vs 1-D {d1:+.2f} dB; "
-                        f"'does not shrink' {'holds' if d2 >= -tolerance_db else 'fails'} at "
-                        f"{tolerance_db:g} dB tolerance); study: 7.39 -> 7.46 dB (+0.07 dB)"})
+        out += _elevation_claims(s, t_out, margin_db)
     if design is not None and "di_1d_db" in design and "di_2d_db" in design:
         f = design.freq_hz.to_numpy()
         d1, d2 = design.di_1d_db.to_numpy(), design.di_2d_db.to_numpy()

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -40,15 +40,24 @@ from sim.evaluate.designs import TransferMemo, design_beamformers
 from sim.evaluate.executor import Executor
 from sim.evaluate.keys import direction_key, room_description
 from sim.evaluate.pipeline import PerScene, eval_inputs, per_scene_stage, score_plan
-from sim.evaluate.plan import StudyPlan, check_study_memory, column, dry_signals, run_plan
+from sim.evaluate.plan import (
+    StudyPlan,
+    check_study_memory,
+    column,
+    dry_signals,
+    repetition_plan,
+    repetition_scenario,
+    run_plan,
+)
 from sim.evaluate.progress import progress_bar
 from sim.evaluate.rirs import apply_mismatch, source_rirs
 from sim.evaluate.scene_designs import scene_methods
-from sim.evaluate.scenes import EvalInputs, channel_response, firs_of, plan_units
+from sim.evaluate.scenes import Channel, EvalInputs, channel_response, firs_of, plan_units
+from sim.evaluate.scorer import response_measures
 from sim.plugins import import_plugins
 from sim.scenario import load_scenario
 from sim.scene import build_head, build_room
-from sim.study.asr import asr_columns, check_study_transcripts, score_columns, study_utterances
+from sim.study.asr import N_UTTERANCES, asr_columns, check_study_transcripts, score_columns, study_utterances
 from sim.study.page import listening_audio
 from sim.study.report import summary_table, write_report
 
@@ -171,6 +180,65 @@ def asr_stage(inputs: EvalInputs, plan: StudyPlan, per: PerScene, workers: int) 
     return AsrSetup(utts, dry_scores)
 
 
+@dataclass
+class Repetition:
+    """One repetition's plan (its seeds), inputs, per-scene stage, ASR setup and rows."""
+
+    plan: StudyPlan
+    inputs: EvalInputs
+    per: PerScene
+    asr: AsrSetup | None
+    rows: dict
+
+
+def _timed(timings: dict, key: str, fn, *args):
+    t0 = time.perf_counter()
+    out = fn(*args)
+    timings[key] = timings.get(key, 0.0) + time.perf_counter() - t0
+    return out
+
+
+def _repetition(setup: StudySetup, r: int, executor, designs: dict, timings: dict,
+                bar) -> Repetition:
+    """Repetition ``r`` of the grid: its own seed's tail, speech and draws
+    (:func:`sim.evaluate.plan.repetition_plan`); the designs do not depend on the seed.
+    Stage times add up over the repetitions."""
+    plan = repetition_plan(setup.plan, r)
+    rsetup = replace(setup, plan=plan, scenario=repetition_scenario(setup.scenario, r))
+    rirs = _timed(timings, "rirs_s", study_rirs, rsetup)
+    dry = _timed(timings, "speech_s", dry_signals, plan)
+    per = _timed(timings, "scene_designs_s", per_scene_stage, setup.head, plan, rirs, dry,
+                 setup.memo)
+    t0 = time.perf_counter()
+    inputs = eval_inputs(setup.head, plan, rirs, dry, firs_of(designs), per, executor)
+    asr = None
+    if "asr" in plan.metrics:
+        asr = asr_stage(inputs, plan, per, setup.workers)
+        inputs.asr_utterances = asr.utterances
+    rows = score_plan(plan, inputs, per, executor, bar)
+    for s in plan.scenes:
+        rows[s.index].update(target_measures(inputs, plan, per, s.index))
+        if asr is not None:
+            rows[s.index] = {**asr.dry_scores.get(s.target, {}), **rows[s.index],
+                             N_UTTERANCES: len(asr.utterances[s.target])}
+    timings["evaluation_s"] = timings.get("evaluation_s", 0.0) + time.perf_counter() - t0
+    return Repetition(plan, inputs, per, asr, rows)
+
+
+def target_measures(inputs: EvalInputs, plan: StudyPlan, per: PerScene,
+                    index: int) -> dict:
+    """DRR and C50 (dB) of the scene's target through every channel:
+    ``<channel>_drr_db``, ``<channel>_c50_db`` (:func:`sim.evaluate.scorer.response_measures`)."""
+    scene = next(s for s in plan.scenes if s.index == index)
+    out = {}
+    for ch in ["input", *plan.methods]:
+        fir = None if ch == "input" else (
+            (index, ch) if ch in per.methods else (direction_key(scene.look), ch))
+        resp = channel_response(inputs, Channel(ch, fir), scene.target_position)
+        out[f"{ch}_drr_db"], out[f"{ch}_c50_db"] = response_measures(resp, plan.fs)
+    return out
+
+
 def scene_table(plan: StudyPlan, rows: dict) -> pd.DataFrame:
     """One row per scene, in the report's column order and sorting."""
     records = []
@@ -183,6 +251,7 @@ def scene_table(plan: StudyPlan, rows: dict) -> pd.DataFrame:
     order = ["theta_int_deg", "target_azimuth_deg", "interferer_azimuth_deg"]
     chans = ["input"] + list(plan.methods)
     cols = order + [column(c, m) for m in plan.metrics if m != "asr" for c in chans]
+    cols += [f"{c}_{k}_db" for k in ("drr", "c50") for c in chans]
     if "asr" in plan.metrics:
         cols += asr_columns(plan.methods)
     df = df[cols].sort_values(order, ascending=[False, True, True], kind="stable")
@@ -219,6 +288,7 @@ def _run_info(setup: StudySetup, inputs: EvalInputs, n_designs: int, per: PerSce
             "n_designs": n_designs,
             "rir_length": int(max(r.shape[1] for r in inputs.rirs.values())),
             "workers": setup.workers, "quick": quick, "head": repr(head)[:200],
+            "repetitions": plan.repetitions, "reference": plan.reference,
             "scenario_path": getattr(setup.scenario, "path", None),
             "cache": {"dir": str(cache.directory) if cache.enabled else None,
                       "hits": cache.stats.hits, "misses": cache.stats.misses,
@@ -226,6 +296,8 @@ def _run_info(setup: StudySetup, inputs: EvalInputs, n_designs: int, per: PerSce
     # only where used, so that the default study's run_info keeps its keys
     if per.methods:
         info["scene_methods"] = list(per.methods)
+    if plan.reference == "direct":
+        info["reference_early_s"] = plan.reference_early_s
     if plan.self_noise_snr_db is not None:
         info["self_noise_snr_db"] = plan.self_noise_snr_db
     if asr is not None:
@@ -271,35 +343,20 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     t0 = time.perf_counter()
     designs = fixed_designs(setup)
     timings["designs_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    rirs = study_rirs(setup)
-    timings["rirs_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    dry = dry_signals(plan)
-    timings["speech_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    per = per_scene_stage(setup.head, plan, rirs, dry, setup.memo)
-    timings["scene_designs_s"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    bar = progress_bar(sum(len(plan.methods) + 1 for _ in plan.scenes), progress,
-                       f"{plan.name}: scenes x channels", unit="scene-channel")
-    asr = None
+    bar = progress_bar(plan.repetitions * sum(len(plan.methods) + 1 for _ in plan.scenes),
+                       progress, f"{plan.name}: scenes x channels", unit="scene-channel")
+    reps = []
     try:
         with executor:
-            inputs = eval_inputs(setup.head, plan, rirs, dry, firs_of(designs), per, executor)
-            if "asr" in plan.metrics:
-                asr = asr_stage(inputs, plan, per, setup.workers)
-                inputs.asr_utterances = asr.utterances
-            rows = score_plan(plan, inputs, per, executor, bar)
+            for r in range(plan.repetitions):
+                reps.append(_repetition(setup, r, executor, designs, timings, bar))
     finally:
         bar.close()
-    if asr is not None:
-        for s in plan.scenes:
-            rows[s.index] = {**asr.dry_scores.get(s.target, {}), **rows[s.index]}
-    timings["evaluation_s"] = time.perf_counter() - t0
+    inputs, per, asr = reps[0].inputs, reps[0].per, reps[0].asr
 
-    df = scene_table(plan, rows)
+    df = pd.concat([scene_table(rep.plan, rep.rows).assign(repetition=rep.plan.repetition)
+                    for rep in reps], ignore_index=True)
+    df.insert(0, "repetition", df.pop("repetition"))
     curves = design_curves(designs, per.designs)
     timings["total_s"] = time.perf_counter() - t_start
     info = _run_info(setup, inputs, len(designs) + len(per.designs), per, asr, quick)

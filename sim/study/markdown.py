@@ -12,19 +12,44 @@ import pandas as pd
 from beamforming.colours import method_label
 from beamforming.registry import METHODS
 from sim.metrics import METRICS
-from sim.study.tables import channels
+from sim.stats import Interval
+from sim.study.tables import channels, pooled_interval
 
-__all__ = ["fwsegsnr_markdown", "ranking_markdown", "metrics_markdown"]
+__all__ = ["pm", "fwsegsnr_markdown", "ranking_markdown", "metrics_markdown"]
 
 
-def fwsegsnr_markdown(summary: pd.DataFrame, methods) -> str:
+def pm(estimate: float, low: float, high: float, nd: int = 2, sign: bool = False) -> str:
+    """``"7.12 ± 0.10"``: an estimate and the half-width of its interval (the estimate
+    alone where the interval is NaN, e.g. a single repetition)."""
+    return Interval(float(estimate), float(low), float(high), 0).text(nd, sign)
+
+
+def _intervals_note(summary: pd.DataFrame) -> str:
+    n = int(summary.attrs.get("repetitions", 1))
+    if n < 2:
+        return ("One repetition: no interval (set study.repetitions >= 2 for the 95 % "
+                "intervals).")
+    return (f"± is the half-width of the 95 % t interval over the {n} repetitions of the "
+            "grid, each with its own seed (speech material, diffuse tail, random draws).")
+
+
+def fwsegsnr_markdown(summary: pd.DataFrame, methods, gains: pd.DataFrame | None = None,
+                      scenes: pd.DataFrame | None = None) -> str:
     """:func:`sim.study.tables.summary_table` as Markdown (``fwsegsnr.md``): per
-    interferer elevation, each channel's mean fwSegSNR with its spread, and the gains."""
+    interferer elevation, each channel's mean fwSegSNR with its 95 % interval and its
+    spread over the scenes [min, max], the gains with their intervals
+    (:func:`sim.study.tables.gains_table`), and the target's DRR / C50 per channel.
+    With the per-scene ``scenes``, the mean rows carry their intervals too
+    (:func:`sim.study.tables.pooled_interval`)."""
     chans = channels(methods)
     lines = ["# fwSegSNR per target azimuth", "",
-             "Mean over the interferer azimuths (spread: standard deviation, and "
-             "[min, max]), in dB. Gains are relative to the input (frontmost "
-             "microphone).", ""]
+             "Mean over the interferer azimuths and repetitions, in dB, ± its 95 % "
+             "interval; [min, max]: the spread over the scenes. Gains are relative to the "
+             "input (frontmost microphone). " + _intervals_note(summary), ""]
+    gain = {} if gains is None else {
+        (r.theta_int_deg, r.target_azimuth_deg, r.method): pm(
+            r.gain_db, r.ci95_low_db, r.ci95_high_db, sign=True)
+        for r in gains.itertuples()}
     for theta, part in summary.groupby("theta_int_deg", sort=False):
         lines += [f"## theta_int = {theta:g} deg", ""]
         head = ["target azimuth / deg"] + [method_label(c) for c in chans] + [
@@ -34,16 +59,44 @@ def fwsegsnr_markdown(summary: pd.DataFrame, methods) -> str:
         for _, r in part.iterrows():
             cells = [f"{r.target_azimuth_deg:g}"]
             for c in chans:
-                cells.append(f"{r[f'{c}_db']:.2f} ± {r[f'{c}_std_db']:.2f} "
+                cells.append(f"{pm(r[f'{c}_db'], r[f'{c}_ci95_low_db'], r[f'{c}_ci95_high_db'])} "
                              f"[{r[f'{c}_min_db']:.1f}, {r[f'{c}_max_db']:.1f}]")
             for c in chans[1:]:
-                cells.append(f"{r[f'{c}_db'] - r['input_db']:+.2f}")
+                cells.append(gain.get((r.theta_int_deg, r.target_azimuth_deg, c),
+                                      f"{r[f'{c}_db'] - r['input_db']:+.2f}"))
             lines.append("| " + " | ".join(cells) + " |")
-        mean = ["**mean**"] + [f"**{part[f'{c}_db'].mean():.2f}**" for c in chans] + [
-            f"**{(part[f'{c}_db'] - part['input_db']).mean():+.2f}**" for c in chans[1:]]
+        mean = ["**mean**"] + [f"**{_mean_cell(scenes, theta, part, c)}**" for c in chans] + [
+            f"**{_mean_cell(scenes, theta, part, c, gain=True)}**" for c in chans[1:]]
         lines.append("| " + " | ".join(mean) + " |")
         lines.append("")
-    return "\n".join(lines)
+    return "\n".join(lines + _reverberation_lines(summary, chans))
+
+
+def _mean_cell(scenes, theta, part, c, gain=False) -> str:
+    """The mean over a theta_int's rows, with its interval where the scenes are given."""
+    if scenes is None:
+        v = part[f"{c}_db"] - (part["input_db"] if gain else 0.0)
+        return f"{v.mean():+.2f}" if gain else f"{v.mean():.2f}"
+    sub = scenes[scenes.theta_int_deg == theta]
+    iv = pooled_interval(sub, sub[f"{c}_db"] - (sub["input_db"] if gain else 0.0))
+    return iv.text(2, sign=gain)
+
+
+def _reverberation_lines(summary: pd.DataFrame, chans) -> list[str]:
+    """The target's DRR / C50 in each channel per row (where the summary has them)."""
+    if not all(f"{c}_drr_db" in summary for c in chans):
+        return []
+    lines = ["## The target's reverberation in each channel", "",
+             "DRR / C50 of the target's response through each channel, dB (the "
+             "microphone's RIR, or the effective response through the beamformer); mean "
+             "over the scenes.", "",
+             "| theta_int / deg | target azimuth / deg | " + " | ".join(
+                 method_label(c) for c in chans) + " |",
+             "| " + " | ".join(["---:"] * (len(chans) + 2)) + " |"]
+    for _, r in summary.iterrows():
+        lines.append(f"| {r.theta_int_deg:g} | {r.target_azimuth_deg:g} | " + " | ".join(
+            f"{r[f'{c}_drr_db']:.1f} / {r[f'{c}_c50_db']:.1f}" for c in chans) + " |")
+    return lines + [""]
 
 
 def ranking_markdown(scenes: pd.DataFrame, methods) -> str:

@@ -9,6 +9,13 @@
     ``<channel>_max_db`` for input, rlsfi_1d, rlsfi_2d), then the SI-SDR means
     (``input_si_sdr_db, rlsfi_1d_si_sdr_db, rlsfi_2d_si_sdr_db``) and the means of every
     other metric of the run (:data:`sim.metrics.METRICS`: PESQ, STOI, a plugin's).
+    Beside each fwSegSNR mean its 95 % interval ``<channel>_ci95_low_db``,
+    ``<channel>_ci95_high_db`` (t interval over the repetitions, :mod:`sim.stats`),
+    and the target's DRR and C50 in each channel (``<channel>_drr_db``,
+    ``<channel>_c50_db``).
+``gains.csv``
+    ``theta_int_deg, target_azimuth_deg, method, gain_db, ci95_low_db, ci95_high_db,
+    n_repetitions``: each method's gain over the input with its 95 % interval.
 ``fwsegsnr.md``
     The two bar tables (one per interferer elevation) as Markdown.
 ``fwsegsnr.png``
@@ -29,9 +36,10 @@
     The per-scene table.
 ``paper_comparison.md``
     Our values next to the study's, and each claim of the study tested on our data.
-``asr.csv``, ``asr.md``, ``asr.png``
-    With the metric ``asr``: speech-recognition scores in long form, the table and the
-    bar chart (:mod:`sim.study.asr`).
+``asr.csv``, ``asr_differences.csv``, ``asr.md``, ``asr.png``
+    With the metric ``asr``: speech-recognition scores in long form with
+    ``n_utterances`` and the Wilson interval ``ci95_low, ci95_high``, the paired
+    differences between signals, the table and the bar chart (:mod:`sim.study.asr`).
 ``index.html``, ``audio/``
     The listening page (:mod:`sim.study.page`).
 ``run_info.json``
@@ -50,9 +58,9 @@ import numpy as np
 import pandas as pd
 
 from beamforming.colours import method_colour, method_label
-from sim.study.asr import asr_figure, asr_markdown, asr_table
+from sim.study.asr import asr_differences, asr_figure, asr_markdown, asr_table
 from sim.study.claims import claims
-from sim.study.markdown import fwsegsnr_markdown, metrics_markdown, ranking_markdown
+from sim.study.markdown import fwsegsnr_markdown, metrics_markdown, pm, ranking_markdown
 from sim.study.page import write_study_page
 from sim.study.tables import (
     CHANNELS,
@@ -60,8 +68,10 @@ from sim.study.tables import (
     channels,
     design_columns,
     design_table,
+    gains_table,
     metric_table,
     paper_table,
+    pooled_interval,
     summary_table,
 )
 
@@ -230,9 +240,12 @@ def _comparison_markdown(result, summary, ptab, cl, design) -> str:
     for c in cl:
         mark = {True: "yes", False: "**no**", None: "n/a"}[c["reproduced"]]
         lines.append(f"| {c['claim']} | {mark} | {c['evidence']} |")
+    reps = int(summary.attrs.get("repetitions", 1))
     lines += ["", "## fwSegSNR / dB: ours vs the study", "",
               "Study values read from its bar figure (theta_int = 73 deg there is 73.3 deg "
-              "here).", ""]
+              "here). " + (f"Ours ± the half-width of the 95 % t interval over {reps} "
+                           "repetitions with their own seeds." if reps > 1 else
+                           "One repetition: no interval."), ""]
     for theta, part in ptab.groupby("theta_int_deg", sort=False):
         lines += [f"### theta_int = {theta:g} deg", "",
                   "| target az / deg | input | input (study) | 1-D | 1-D (study) | 2-D | "
@@ -241,16 +254,20 @@ def _comparison_markdown(result, summary, ptab, cl, design) -> str:
         for _, r in part.iterrows():
             cells = [f"{r.target_azimuth_deg:g}"]
             for c in CHANNELS:
-                cells += [_fmt(r[f"{c}_db"], 2), _fmt(r[f"paper_{c}_db"])]
+                cells += [pm(r[f"{c}_db"], r[f"{c}_ci95_low_db"], r[f"{c}_ci95_high_db"]),
+                          _fmt(r[f"paper_{c}_db"])]
             for c in ("rlsfi_1d", "rlsfi_2d"):
-                cells += [_fmt(r[f"{c}_gain_db"], 2), _fmt(r[f"paper_{c}_gain_db"])]
+                cells += [pm(r[f"{c}_gain_db"], r[f"{c}_gain_ci95_low_db"],
+                             r[f"{c}_gain_ci95_high_db"]), _fmt(r[f"paper_{c}_gain_db"])]
             lines.append("| " + " | ".join(cells) + " |")
         m = part.mean(numeric_only=True)
+        sc = result.scenes[result.scenes.theta_int_deg == theta]
         cells = ["**mean**"]
         for c in CHANNELS:
-            cells += [_fmt(m[f"{c}_db"], 2), _fmt(m[f"paper_{c}_db"], 2)]
+            cells += [pooled_interval(sc, sc[f"{c}_db"]).text(2), _fmt(m[f"paper_{c}_db"], 2)]
         for c in ("rlsfi_1d", "rlsfi_2d"):
-            cells += [_fmt(m[f"{c}_gain_db"], 2), _fmt(m[f"paper_{c}_gain_db"], 2)]
+            cells += [pooled_interval(sc, sc[f"{c}_db"] - sc.input_db).text(2),
+                      _fmt(m[f"paper_{c}_gain_db"], 2)]
         lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     if design is not None:
@@ -288,7 +305,7 @@ def _comparison_markdown(result, summary, ptab, cl, design) -> str:
             lines.append(f"| {r.theta_int_deg:g} | {r.separation_deg:g} | {r.g1:+.2f} | "
                          f"{r.g2:+.2f} | {int(r.n)} |")
         lines.append("")
-    lines += ["Files: `fwsegsnr.csv`, `fwsegsnr.md`, `fwsegsnr.png`, `design_wng_di.csv`, "
+    lines += ["Files: `fwsegsnr.csv`, `gains.csv`, `fwsegsnr.md`, `fwsegsnr.png`, `design_wng_di.csv`, "
               "`design_wng_di.png`, `results.csv`, `results.parquet`.", "",
               "Source directivity and the room (in `reports/`): the study's variants side by "
               "side, omni, cardioid and loudspeaker sources, anechoic, the study, with each "
@@ -318,13 +335,17 @@ def write_report(result, out_dir) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     methods = result.plan.methods
     summary = summary_table(result.scenes, methods, result.plan.metrics)
+    gains = gains_table(result.scenes, methods)
     files = []
 
     p = out / "fwsegsnr.csv"
     summary.drop(columns=["n_interferer_positions"]).to_csv(p, index=False, float_format="%.4f")
     files.append(p)
+    p = out / "gains.csv"
+    gains.to_csv(p, index=False, float_format="%.4f")
+    files.append(p)
     p = out / "fwsegsnr.md"
-    p.write_text(fwsegsnr_markdown(summary, methods))
+    p.write_text(fwsegsnr_markdown(summary, methods, gains, result.scenes))
     files.append(p)
     p = out / "fwsegsnr.png"
     _bar_figure(summary, methods, p, f"fwSegSNR, scenario {result.plan.name}")
@@ -358,8 +379,12 @@ def write_report(result, out_dir) -> list[Path]:
         p = out / "asr.csv"
         table.to_csv(p, index=False, float_format="%.6f")
         files.append(p)
+        diffs = asr_differences(result.scenes, methods)
+        p = out / "asr_differences.csv"
+        diffs.to_csv(p, index=False, float_format="%.6f")
+        files.append(p)
         p = out / "asr.md"
-        p.write_text(asr_markdown(table, methods))
+        p.write_text(asr_markdown(table, methods, diffs))
         files.append(p)
         p = out / "asr.png"
         asr_figure(table, methods, p, f"Speech recognition, scenario {result.plan.name}")
@@ -372,8 +397,8 @@ def write_report(result, out_dir) -> list[Path]:
     result.scenes.to_parquet(p, index=False)
     files.append(p)
 
-    cl = claims(summary, design)
-    ptab = paper_table(summary) if {"rlsfi_1d_db", "rlsfi_2d_db"} <= set(summary) else None
+    cl = claims(summary, design, result.scenes)
+    ptab = paper_table(summary, gains) if {"rlsfi_1d_db", "rlsfi_2d_db"} <= set(summary) else None
     if ptab is not None:
         p = out / "paper_comparison.md"
         p.write_text(_comparison_markdown(result, summary, ptab, cl, design))

@@ -18,9 +18,10 @@ import pandas as pd
 # named here too for the report modules that still import them from the study.
 from beamforming.colours import LABELS, METHOD_COLOURS
 from sim.metrics import METRICS
+from sim.stats import Interval, mean_interval
 
 __all__ = ["PAPER", "PAPER_AZIMUTHS", "PAPER_DI", "CHANNELS", "LABELS", "METHOD_COLOURS",
-           "DI_BAND_HZ", "channels", "theta_panels", "design_columns", "summary_table",
+           "DI_BAND_HZ", "KEYS", "channels", "repetition_values", "pooled_interval", "gains_table", "theta_panels", "design_columns", "summary_table",
            "metric_table", "paper_table", "design_table"]
 
 PAPER = {
@@ -40,6 +41,54 @@ PAPER_DI = {
 #: The channels the paper compares.
 CHANNELS = ("input", "rlsfi_1d", "rlsfi_2d")
 DI_BAND_HZ = (300.0, 5000.0)
+#: The rows of the summary tables.
+KEYS = ["theta_int_deg", "target_azimuth_deg"]
+
+
+def repetition_values(scenes: pd.DataFrame, values: pd.Series) -> pd.DataFrame:
+    """``values`` (one per scene row) averaged over the interferer positions of each
+    (theta_int, target azimuth, repetition): a column per repetition, a row per
+    (theta_int, target azimuth). Scenes without a ``repetition`` column are one."""
+    rep = scenes["repetition"] if "repetition" in scenes else pd.Series(0, index=scenes.index)
+    g = values.groupby([scenes[k] for k in KEYS] + [rep.rename("repetition")], sort=False)
+    return g.mean().unstack("repetition")
+
+
+def pooled_interval(scenes: pd.DataFrame, values: pd.Series) -> Interval:
+    """The mean of ``values`` over all ``scenes`` and its 95 % t interval over the
+    repetitions (each repetition's mean over its scenes is one independent value)."""
+    rep = scenes["repetition"] if "repetition" in scenes else pd.Series(0, index=scenes.index)
+    per = values.groupby(rep, sort=True).mean()
+    iv = mean_interval(per.to_numpy())
+    return Interval(float(values.mean()), iv.low, iv.high, iv.n)
+
+
+def _intervals(per_rep: pd.DataFrame) -> pd.DataFrame:
+    """Mean over the repetitions and its t interval (:func:`sim.stats.mean_interval`)."""
+    iv = [mean_interval(row.dropna().to_numpy()) for _, row in per_rep.iterrows()]
+    return pd.DataFrame({"mean": [i.estimate for i in iv], "low": [i.low for i in iv],
+                         "high": [i.high for i in iv], "n": [i.n for i in iv]},
+                        index=per_rep.index)
+
+
+def gains_table(scenes: pd.DataFrame, methods: Sequence[str]) -> pd.DataFrame:
+    """``gains.csv``: the fwSegSNR gain of each method over the input per (theta_int,
+    target azimuth), mean over the interferer positions and the repetitions, with its
+    95 % t interval over the repetitions (NaN for a single repetition).
+
+    Columns ``theta_int_deg, target_azimuth_deg, method, gain_db, ci95_low_db,
+    ci95_high_db, n_repetitions``; rows in the summary's order, methods within.
+    """
+    parts = []
+    for m in methods:
+        iv = _intervals(repetition_values(scenes, scenes[f"{m}_db"] - scenes["input_db"]))
+        parts.append(pd.DataFrame({"method": m, "gain_db": iv["mean"],
+                                   "ci95_low_db": iv["low"], "ci95_high_db": iv["high"],
+                                   "n_repetitions": iv["n"]}).reset_index())
+    out = pd.concat(parts, ignore_index=True)
+    out["_m"] = out.method.map({m: i for i, m in enumerate(methods)})
+    out = out.sort_values(KEYS + ["_m"], ascending=[False, True, True], kind="stable")
+    return out.drop(columns="_m").reset_index(drop=True)
 
 
 def theta_panels(n: int):
@@ -76,12 +125,16 @@ def summary_table(scenes: pd.DataFrame, methods: Sequence[str] = ("rlsfi_1d", "r
     Columns in this order: ``theta_int_deg, target_azimuth_deg``, the fwSegSNR means
     ``<ch>_db``, the spreads ``<ch>_std_db, <ch>_min_db, <ch>_max_db`` (per channel),
     then the means of the other metrics of :data:`sim.metrics.METRICS` in ``metrics``
-    (``<ch>_si_sdr_db``, ``<ch>_pesq``, ...; ``asr`` has its own table). ``std`` is the
-    sample standard deviation (ddof = 1; 0 for a single interferer position). Rows:
+    (``<ch>_si_sdr_db``, ``<ch>_pesq``, ...; ``asr`` has its own table), then the
+    target's DRR and C50 in each channel (``<ch>_drr_db``, ``<ch>_c50_db``) where the
+    scenes have them. ``std`` is the sample standard deviation over the scenes (ddof =
+    1; 0 for a single scene): the spread over the interferer positions, not an
+    uncertainty. The 95 % interval of each fwSegSNR mean, ``<ch>_ci95_low_db`` and
+    ``<ch>_ci95_high_db``, is the t interval over the repetitions (NaN for one). Rows:
     theta_int descending (90 first), azimuth ascending.
     """
     chans = channels(methods)
-    keys = ["theta_int_deg", "target_azimuth_deg"]
+    keys = KEYS
     g = scenes.groupby(keys, sort=False)
     out = g[[f"{c}_db" for c in chans]].mean()
     for c in chans:
@@ -90,6 +143,9 @@ def summary_table(scenes: pd.DataFrame, methods: Sequence[str] = ("rlsfi_1d", "r
         out[f"{c}_std_db"] = grp.std(ddof=1).fillna(0.0)
         out[f"{c}_min_db"] = grp.min()
         out[f"{c}_max_db"] = grp.max()
+    for c in chans:
+        iv = _intervals(repetition_values(scenes, scenes[f"{c}_db"]))
+        out[f"{c}_ci95_low_db"], out[f"{c}_ci95_high_db"] = iv["low"], iv["high"]
     for m in metrics:
         if m == "fwsegsnr" or m not in METRICS:     # fwSegSNR above; asr: asr.csv
             continue
@@ -97,9 +153,14 @@ def summary_table(scenes: pd.DataFrame, methods: Sequence[str] = ("rlsfi_1d", "r
             name = METRICS[m].column(c)
             if name in scenes:
                 out[name] = g[name].mean()
+    for k in ("drr", "c50"):
+        for c in chans:
+            if f"{c}_{k}_db" in scenes:
+                out[f"{c}_{k}_db"] = g[f"{c}_{k}_db"].mean()
     out = out.reset_index()
     out["n_interferer_positions"] = g.size().values
     out = out.sort_values(keys, ascending=[False, True], kind="stable").reset_index(drop=True)
+    out.attrs["repetitions"] = int(scenes.repetition.nunique()) if "repetition" in scenes else 1
     return out
 
 
@@ -135,8 +196,12 @@ def _paper_theta(theta: float) -> float | None:
     return None
 
 
-def paper_table(summary: pd.DataFrame) -> pd.DataFrame:
-    """Our means next to the study's values (NaN where the study has none)."""
+def paper_table(summary: pd.DataFrame, gains: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Our means next to the study's values (NaN where the study has none), with our
+    95 % intervals (``<channel>_ci95_low_db`` / ``_high_db``; the gains' from ``gains``,
+    :func:`gains_table`, as ``<method>_gain_ci95_low_db`` / ``_high_db``)."""
+    giv = {} if gains is None else {(r.theta_int_deg, r.target_azimuth_deg, r.method):
+                                    (r.ci95_low_db, r.ci95_high_db) for r in gains.itertuples()}
     rows = []
     for _, r in summary.iterrows():
         pt = _paper_theta(r["theta_int_deg"])
@@ -148,9 +213,13 @@ def paper_table(summary: pd.DataFrame) -> pd.DataFrame:
             paper = PAPER[pt][c][idx] if pt is not None and idx is not None else np.nan
             row[f"{c}_db"] = ours
             row[f"paper_{c}_db"] = paper
+            for b in ("low", "high"):
+                row[f"{c}_ci95_{b}_db"] = r.get(f"{c}_ci95_{b}_db", np.nan)
         for c in ("rlsfi_1d", "rlsfi_2d"):
             row[f"{c}_gain_db"] = row[f"{c}_db"] - row["input_db"]
             row[f"paper_{c}_gain_db"] = row[f"paper_{c}_db"] - row["paper_input_db"]
+            low, high = giv.get((r["theta_int_deg"], az, c), (np.nan, np.nan))
+            row[f"{c}_gain_ci95_low_db"], row[f"{c}_gain_ci95_high_db"] = low, high
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -1,0 +1,128 @@
+"""sim.stats: the intervals cover what they claim (seeded simulations) and agree with
+independent formulas; the study's interval tables, claims and reference option."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sim.evaluate.scorer import early_response, response_measures
+from sim.stats import (
+    Interval,
+    equivalent,
+    intervals_agree,
+    mean_interval,
+    paired_difference_interval,
+    proportion_interval,
+)
+from sim.study.claims import claims
+from sim.study.tables import gains_table, pooled_interval, summary_table
+
+
+def test_mean_interval_is_the_t_interval_and_covers_95_percent():
+    x = np.array([1.0, 2.0, 4.0])
+    iv = mean_interval(x)
+    # t_{0.975, 2} = 4.302653 (tables), sem = s / sqrt(3)
+    half = 4.302653 * np.std(x, ddof=1) / np.sqrt(3)
+    assert iv.estimate == pytest.approx(7 / 3)
+    assert iv.half_width == pytest.approx(half, rel=1e-6)
+    rng = np.random.default_rng(1)
+    draws = rng.normal(5.0, 0.2, (4000, 3))
+    cover = np.mean([(lambda i: i.low <= 5.0 <= i.high)(mean_interval(d)) for d in draws])
+    assert 0.94 <= cover <= 0.96          # measured 0.951
+    assert np.isnan(mean_interval([1.0]).half_width)
+
+
+def test_two_runs_agree_within_combined_intervals_about_95_percent():
+    rng = np.random.default_rng(2)
+    ok = [intervals_agree(mean_interval(rng.normal(0, 1, 3)), mean_interval(rng.normal(0, 1, 3)))
+          for _ in range(4000)]
+    # the root sum of squares of two t half-widths (2 degrees of freedom each) is
+    # conservative against the difference's own Welch interval: measured 0.987
+    assert 0.97 <= np.mean(ok) <= 0.995
+
+
+def test_wilson_interval_matches_the_closed_form():
+    k, n, z = 17, 40, 1.959963984540054
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    iv = proportion_interval(k, n)
+    assert iv.estimate == p
+    assert (iv.low, iv.high) == pytest.approx((centre - half, centre + half), rel=1e-9)
+
+
+def test_paired_interval_removes_the_shared_variation():
+    rng = np.random.default_rng(3)
+    item = rng.normal(0, 5, 300)               # large per-item variation, shared
+    a, b = item + 0.3 + rng.normal(0, 0.1, 300), item + rng.normal(0, 0.1, 300)
+    iv = paired_difference_interval(a, b)
+    assert iv.low < 0.3 < iv.high and iv.half_width < 0.03      # unpaired: ~0.8
+
+
+def test_tost_is_the_90_percent_interval_inside_the_margin():
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        x = rng.normal(rng.uniform(-0.6, 0.6), 0.1, 3)
+        iv = mean_interval(x, confidence=0.90)
+        inside = -0.5 < iv.low and iv.high < 0.5
+        assert equivalent(x, 0.5)[0] == inside
+
+
+def _scenes(gains_by_rep):
+    """Scenes of two rows (theta 90, az 0 and 90), two interferer positions each, with
+    rlsfi_1d / rlsfi_2d gains over the input given per repetition."""
+    rows = []
+    for r, (g1, g2) in enumerate(gains_by_rep):
+        for az in (0.0, 90.0):
+            for theta in (90.0, 73.3):
+                for k, ia in enumerate((15.0, 45.0)):
+                    base = 6.0 + k
+                    rows.append({"repetition": r, "theta_int_deg": theta,
+                                 "target_azimuth_deg": az, "interferer_azimuth_deg": ia,
+                                 "input_db": base, "rlsfi_1d_db": base + g1 - (theta < 90),
+                                 "rlsfi_2d_db": base + g2})
+    return pd.DataFrame(rows)
+
+
+def test_gains_table_intervals_are_over_the_repetitions():
+    sc = _scenes([(2.0, 4.0), (2.2, 4.1), (1.9, 3.8)])
+    g = gains_table(sc, ["rlsfi_1d", "rlsfi_2d"])
+    assert list(g.columns) == ["theta_int_deg", "target_azimuth_deg", "method", "gain_db",
+                               "ci95_low_db", "ci95_high_db", "n_repetitions"]
+    row = g[(g.theta_int_deg == 90) & (g.target_azimuth_deg == 0) & (g.method == "rlsfi_2d")]
+    want = mean_interval([4.0, 4.1, 3.8])
+    assert row.gain_db.item() == pytest.approx(want.estimate)
+    assert (row.ci95_low_db.item(), row.ci95_high_db.item()) == pytest.approx((want.low, want.high))
+    s = summary_table(sc)
+    assert s.attrs["repetitions"] == 3 and "rlsfi_2d_ci95_low_db" in s
+    sub = sc[sc.theta_int_deg == 90]
+    assert pooled_interval(sub, sub.rlsfi_2d_db - sub.input_db).estimate == pytest.approx(3.9667,
+                                                                                          abs=1e-4)
+
+
+def test_claims_decided_with_intervals_and_tost():
+    ok = claims(summary_table(_scenes([(2.0, 4.0), (2.2, 4.1), (1.9, 3.8)])),
+                scenes=_scenes([(2.0, 4.0), (2.2, 4.1), (1.9, 3.8)]))
+    assert [c["reproduced"] for c in ok] == [True, True, True]
+    assert "TOST" in ok[2]["evidence"]
+
+
+def test_early_response_and_measures():
+    fs = 16000
+    h = np.zeros(4000)
+    h[100], h[100 + 1600] = 1.0, 0.5            # direct sound, a reflection 100 ms later
+    e = early_response(h, fs, 0.05)
+    assert e[100] == 1.0 and not e[101:].any()
+    drr, c50 = response_measures(h, fs)
+    assert drr == pytest.approx(10 * np.log10(1 / 0.25)) and c50 == pytest.approx(drr)
+    h[100 + 320] = 0.5                          # a reflection inside 50 ms: C50 only
+    drr2, c50b = response_measures(h, fs)
+    assert drr2 == pytest.approx(10 * np.log10(1 / 0.5))
+    assert c50b == pytest.approx(10 * np.log10(1.25 / 0.25))
+
+
+def test_interval_text():
+    assert Interval(7.123, 7.0, 7.2, 3).text() == "7.12 ± 0.10"
+    assert Interval(1.0, np.nan, np.nan, 1).text(sign=True) == "+1.00"
