@@ -312,7 +312,7 @@ def test_cached_rerun_is_identical_and_serial_equals_parallel(quick, tmp_path):
     """A second run hits the cache for designs and RIRs and gives identical numbers;
     one worker gives the same numbers as two (subset of the grid, 3 s of speech)."""
     res, _ = quick
-    sc = load_scenario(SCENARIO)
+    sc = _quick_scenario()            # the fixture's repetitions: their RIRs are cached
     cache_dir = Path(res.info["cache"]["dir"])
     keep = lambda s: s.target_azimuth_deg == 60 and s.interferer_azimuth_deg in (45, 75)
     a = run_study(sc, quick=True, progress=False, cache=Cache(cache_dir), workers=2,

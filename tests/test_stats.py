@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 
 from sim.evaluate.scorer import early_response, response_measures
 from sim.stats import (
@@ -126,3 +127,48 @@ def test_early_response_and_measures():
 def test_interval_text():
     assert Interval(7.123, 7.0, 7.2, 3).text() == "7.12 ± 0.10"
     assert Interval(1.0, np.nan, np.nan, 1).text(sign=True) == "+1.00"
+
+
+def test_direct_reference_counts_the_reverberation(tmp_path):
+    """``reference: direct`` scores late reverberation as distortion: the input drops
+    (measured 1.9..2.1 dB), the 1-D output, whose DRR is ~13 dB below the microphone's,
+    loses most of its gain (measured 0.5..1.1 dB lost), the 2-D output keeps it
+    (measured +0.07..+0.37 dB). Frontal target, 4 scenes, 4 s of speech."""
+    from sim.scenario import load_scenario
+    from sim.study import run_study
+
+    sc = load_scenario("scenarios/two_speaker.yaml")
+    keep = lambda s: s.target_azimuth_deg == 90 and s.interferer_azimuth_deg in (45.0, 135.0)  # noqa: E731
+    got = {}
+    for ref in ("image", "direct"):
+        s = sc.model_copy(update={"study": sc.study.model_copy(
+            update={"repetitions": 1, "reference": ref})})
+        got[ref] = run_study(s, progress=False, scene_filter=keep, duration_s=4.0,
+                             cache=tmp_path, workers=1).scenes
+    a, b = got["image"], got["direct"]
+    assert ((a.input_db - b.input_db) > 1.5).all()
+    g = {k: (v.rlsfi_1d_db - v.input_db, v.rlsfi_2d_db - v.input_db) for k, v in got.items()}
+    assert ((g["image"][0] - g["direct"][0]) > 0.3).all()
+    assert ((g["direct"][1] - g["image"][1]) > -0.1).all()
+    # the same target responses: DRR / C50 do not depend on the reference
+    assert np.array_equal(a.rlsfi_1d_drr_db, b.rlsfi_1d_drr_db)
+
+
+def test_repetitions_seeds_and_refusals():
+    from sim.evaluate.plan import repetition_plan, run_plan, study_plan
+    from sim.scenario import ScenarioError, load_scenario, parse_scenario
+
+    sc = load_scenario("scenarios/two_speaker.yaml")
+    plan = study_plan(sc)
+    assert plan.repetitions == 3 and plan.reference == "image"
+    seeds = [repetition_plan(plan, r) for r in range(3)]
+    assert seeds[0].seed == sc.seed and seeds[0].speech_seeds == plan.speech_seeds
+    assert len({p.seed for p in seeds}) == 3
+    assert len({p.speech_seeds["target"] for p in seeds}) == 3
+    # an engine that runs one repetition (the moving-head study) refuses more
+    with pytest.raises(NotImplementedError, match="study.repetitions"):
+        run_plan(sc)
+    text = open("scenarios/two_speaker.yaml").read()
+    for old, bad in (("repetitions: 3", "repetitions: 0"), ("reference: image", "reference: late")):
+        with pytest.raises(ScenarioError, match=bad.split(":")[0]):
+            parse_scenario(yaml.safe_load(text.replace(old, bad)))

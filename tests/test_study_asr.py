@@ -87,7 +87,8 @@ def test_asr_separates_input_and_2d_and_ceilings_bound_the_mixtures(run):
     for c, img in (("input", "target_image"), ("rlsfi_1d", "rlsfi_1d_target_image"),
                    ("rlsfi_2d", "rlsfi_2d_target_image")):
         assert (s[f"{img}_word_accuracy"] >= s[f"{c}_word_accuracy"]).all(), c
-        assert s[f"{img}_word_accuracy"].nunique() == 1     # the same for every interferer
+        # the same for every interferer (within a repetition: the same utterances)
+        assert (s.groupby("repetition")[f"{img}_word_accuracy"].nunique() == 1).all()
 
 
 def test_report_files_and_page_in_chromium(run):

@@ -186,12 +186,19 @@ def dry_signals(plan: StudyPlan) -> dict[str, np.ndarray]:
 
 
 def run_plan(scenario, quick: bool = False, duration_s: float | None = None,
-             scene_filter=None, *, self_noise: bool = False) -> StudyPlan:
+             scene_filter=None, *, self_noise: bool = False,
+             repetitions: bool = False) -> StudyPlan:
     """:func:`study_plan` as a run uses it: the speech duration overridden, the scenes
     filtered (``scene_filter(StudyScene) -> bool``), and an empty grid refused, as is
     sensor self-noise unless the engine adds it (``self_noise``: the still study does,
-    :mod:`sim.selfnoise`)."""
+    :mod:`sim.selfnoise`), and ``study.repetitions`` > 1 or ``study.reference: direct``
+    unless the engine runs them (``repetitions``: the still study does)."""
     plan = study_plan(scenario, quick=quick)
+    if not repetitions and (plan.repetitions > 1 or plan.reference != "image"):
+        raise NotImplementedError(
+            "study.repetitions / study.reference: this engine runs one repetition against "
+            "the image reference (the still study runs more); set repetitions: 1 and "
+            "reference: image")
     if plan.self_noise_snr_db is not None and not self_noise:
         raise NotImplementedError(
             "head.self_noise_snr_db: sensor self-noise is not supported by this engine "

@@ -57,7 +57,13 @@ from sim.evaluate.scorer import response_measures
 from sim.plugins import import_plugins
 from sim.scenario import load_scenario
 from sim.scene import build_head, build_room
-from sim.study.asr import N_UTTERANCES, asr_columns, check_study_transcripts, score_columns, study_utterances
+from sim.study.asr import (
+    N_UTTERANCES,
+    asr_columns,
+    check_study_transcripts,
+    score_columns,
+    study_utterances,
+)
 from sim.study.page import listening_audio
 from sim.study.report import summary_table, write_report
 
@@ -127,7 +133,8 @@ def _setup(scenario, quick, cache, workers, scene_filter, duration_s) -> StudySe
     workers = int(workers) if workers is not None else max(1, min(2, os.cpu_count() or 1))
     if workers < 1:
         raise ValueError(f"workers must be >= 1 (got {workers})")
-    plan = run_plan(scenario, quick, duration_s, scene_filter, self_noise=True)
+    plan = run_plan(scenario, quick, duration_s, scene_filter, self_noise=True,
+                    repetitions=True)
     if "asr" in plan.metrics:
         check_study_transcripts(plan)        # before any expensive work
     head = build_head(scenario)
@@ -360,6 +367,9 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     curves = design_curves(designs, per.designs)
     timings["total_s"] = time.perf_counter() - t_start
     info = _run_info(setup, inputs, len(designs) + len(per.designs), per, asr, quick)
+    if asr is not None:            # distinct utterances: new ones in every repetition
+        info["asr_utterances_per_signal"] = {
+            k: sum(len(rep.asr.utterances[k]) for rep in reps) for k in asr.utterances}
     result = StudyResult(scenes=df, designs=designs, design_curves=curves, plan=plan,
                          timings=timings, info=info, scene_designs=per.designs)
     if out_dir is not None:
