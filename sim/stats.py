@@ -12,8 +12,8 @@ Which interval fits which figure:
   theorem);
 * a recognition accuracy is a proportion of keywords: Wilson's score interval
   (:func:`proportion_interval`);
-* a difference between two signals scored on the same material is paired: the
-  bootstrap of the mean paired difference (:func:`paired_difference_interval`);
+* a difference between two signals scored on the same material is paired: the t
+  interval of the per-repetition differences (:func:`mean_interval` of them);
 * "does not change" is an equivalence test, two one-sided t tests against a stated
   margin (:func:`equivalent`).
 """
@@ -26,12 +26,10 @@ import numpy as np
 from scipy import stats
 
 __all__ = ["CONFIDENCE", "Interval", "mean_interval", "proportion_interval",
-           "paired_difference_interval", "equivalent", "intervals_agree"]
+           "equivalent", "intervals_agree"]
 
 #: Confidence level of every reported interval.
 CONFIDENCE = 0.95
-#: Seed of the bootstrap resampling (same data, same interval).
-BOOTSTRAP_SEED = 2017
 
 
 @dataclass(frozen=True)
@@ -75,22 +73,6 @@ def proportion_interval(successes: int, trials: int,
         return Interval(float("nan"), float("nan"), float("nan"), 0)
     ci = stats.binomtest(int(successes), int(trials)).proportion_ci(confidence, "wilson")
     return Interval(successes / trials, float(ci.low), float(ci.high), int(trials))
-
-
-def paired_difference_interval(a, b, confidence: float = CONFIDENCE) -> Interval:
-    """Mean of ``a - b`` over paired items and its bootstrap (BCa) interval by item;
-    the percentile interval where BCa is undefined (all differences equal)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    d = a - b
-    if d.size < 2 or np.all(d == d[0]):
-        m = float(d.mean()) if d.size else float("nan")
-        return Interval(m, m if d.size >= 2 else float("nan"),
-                        m if d.size >= 2 else float("nan"), int(d.size))
-    res = stats.bootstrap((a, b), lambda x, y, axis=-1: np.mean(x - y, axis=axis),
-                          paired=True, confidence_level=confidence, n_resamples=4999,
-                          random_state=np.random.default_rng(BOOTSTRAP_SEED))
-    return Interval(float(d.mean()), float(res.confidence_interval.low),
-                    float(res.confidence_interval.high), int(d.size))
 
 
 def equivalent(values, margin: float, alpha: float = 1 - CONFIDENCE) -> tuple[bool, float]:

@@ -14,7 +14,6 @@ from sim.stats import (
     equivalent,
     intervals_agree,
     mean_interval,
-    paired_difference_interval,
     proportion_interval,
 )
 from sim.study.claims import claims
@@ -52,14 +51,6 @@ def test_wilson_interval_matches_the_closed_form():
     iv = proportion_interval(k, n)
     assert iv.estimate == p
     assert (iv.low, iv.high) == pytest.approx((centre - half, centre + half), rel=1e-9)
-
-
-def test_paired_interval_removes_the_shared_variation():
-    rng = np.random.default_rng(3)
-    item = rng.normal(0, 5, 300)               # large per-item variation, shared
-    a, b = item + 0.3 + rng.normal(0, 0.1, 300), item + rng.normal(0, 0.1, 300)
-    iv = paired_difference_interval(a, b)
-    assert iv.low < 0.3 < iv.high and iv.half_width < 0.03      # unpaired: ~0.8
 
 
 def test_tost_is_the_90_percent_interval_inside_the_margin():

@@ -108,7 +108,8 @@ def ranking_markdown(scenes: pd.DataFrame, methods) -> str:
              for t in dict.fromkeys(scenes.theta_int_deg)] + [("all scenes", scenes)]
     lines = ["# Ranking of the beamformers", "",
              "Mean fwSegSNR gain over the input (frontmost microphone) in dB, over the "
-             "scenes of each condition (spread: standard deviation over the scenes). "
+             "scenes of each condition, ± its 95 % t interval over the repetitions "
+             "(spread: standard deviation over the scenes). "
              "Oracle designs know each scene's true interference cross-spectra: they are "
              "upper bounds, not fixed designs, and are not ranked.", ""]
     for title, part in conds:
@@ -120,7 +121,8 @@ def ranking_markdown(scenes: pd.DataFrame, methods) -> str:
         for i, m in enumerate(order + bounds):
             g = gains[m]
             rank = str(i + 1) if m in fixed else "upper bound"
-            lines.append(f"| {rank} | {method_label(m)} (`{m}`) | {g.mean():+.2f} | "
+            lines.append(f"| {rank} | {method_label(m)} (`{m}`) | "
+                         f"{pooled_interval(part, g).text(2, sign=True)} | "
                          f"{g.std(ddof=1) if len(g) > 1 else 0.0:.2f} | "
                          f"{int((g > 0).sum())} of {len(g)} |")
         lines.append("")
