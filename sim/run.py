@@ -93,8 +93,9 @@ def summary_text(result, wall_s: float) -> str:
         hdr = f"  theta_int = {theta:g} deg   " + "".join(f"{c:>16s}" for c in chans)
         lines.append(hdr)
         for _, r in part.iterrows():
-            cells = "".join(f"{pm(r[f'{c}_db'], r[f'{c}_ci95_low_db'], r[f'{c}_ci95_high_db']):>16s}"
-                            for c in chans)
+            cells = "".join(
+                f"{pm(r[f'{c}_db'], r[f'{c}_ci95_low_db'], r[f'{c}_ci95_high_db']):>16s}"
+                for c in chans)
             lines.append(f"    az {r.target_azimuth_deg:5.0f} deg        {cells}")
         means = "".join(f"{part[f'{c}_db'].mean():>16.2f}" for c in chans)
         lines.append(f"    mean                {means}")

@@ -129,7 +129,9 @@ def test_direct_reference_counts_the_reverberation(tmp_path):
     from sim.study import run_study
 
     sc = load_scenario("scenarios/two_speaker.yaml")
-    keep = lambda s: s.target_azimuth_deg == 90 and s.interferer_azimuth_deg in (45.0, 135.0)  # noqa: E731
+    def keep(s):
+        return s.target_azimuth_deg == 90 and s.interferer_azimuth_deg in (45.0, 135.0)
+
     got = {}
     for ref in ("image", "direct"):
         s = sc.model_copy(update={"study": sc.study.model_copy(

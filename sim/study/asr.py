@@ -43,7 +43,8 @@ from sim.stats import mean_interval, proportion_interval
 from sim.study.tables import KEYS, channels, theta_panels
 
 __all__ = ["ASR_SCORES", "asr_columns", "asr_figure", "asr_markdown", "asr_signals",
-           "asr_table", "asr_differences", "check_study_transcripts", "N_UTTERANCES", "image_signal", "score_columns",
+           "asr_table", "asr_differences", "check_study_transcripts",
+           "N_UTTERANCES", "image_signal", "score_columns",
            "study_utterances"]
 
 #: The scores of every recognised signal (fractions; WER may exceed 1).

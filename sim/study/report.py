@@ -305,7 +305,8 @@ def _comparison_markdown(result, summary, ptab, cl, design) -> str:
             lines.append(f"| {r.theta_int_deg:g} | {r.separation_deg:g} | {r.g1:+.2f} | "
                          f"{r.g2:+.2f} | {int(r.n)} |")
         lines.append("")
-    lines += ["Files: `fwsegsnr.csv`, `gains.csv`, `fwsegsnr.md`, `fwsegsnr.png`, `design_wng_di.csv`, "
+    lines += ["Files: `fwsegsnr.csv`, `gains.csv`, `fwsegsnr.md`, `fwsegsnr.png`, "
+              "`design_wng_di.csv`, "
               "`design_wng_di.png`, `results.csv`, `results.parquet`.", "",
               "Source directivity and the room (in `reports/`): the study's variants side by "
               "side, omni, cardioid and loudspeaker sources, anechoic, the study, with each "

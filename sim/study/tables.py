@@ -21,7 +21,8 @@ from sim.metrics import METRICS
 from sim.stats import Interval, mean_interval
 
 __all__ = ["PAPER", "PAPER_AZIMUTHS", "PAPER_DI", "CHANNELS", "LABELS", "METHOD_COLOURS",
-           "DI_BAND_HZ", "KEYS", "channels", "repetition_values", "pooled_interval", "gains_table", "theta_panels", "design_columns", "summary_table",
+           "DI_BAND_HZ", "KEYS", "channels", "repetition_values", "pooled_interval",
+           "gains_table", "theta_panels", "design_columns", "summary_table",
            "metric_table", "paper_table", "design_table"]
 
 PAPER = {
