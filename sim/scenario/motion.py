@@ -29,13 +29,15 @@ from sim.motion.schedule import (
 from sim.motion.trajectory import Constant, HeadMotion, Path, Sinusoid, Waypoints
 from sim.scenario.errors import Problems
 from sim.scenario.fields import Section, finite, point
+from sim.scenario.study import localiser_name
 
 __all__ = ["SinusoidConfig", "WaypointsConfig", "PathConfig", "HeadMotionConfig",
            "SourceMotionConfig", "MotionConfig", "STEERING_MODES", "motion_problems"]
 
 #: Steering modes a moving study evaluates (sim.motion.steering); the first two are the
-#: default (``polynomial`` needs polynomial methods).
-STEERING_MODES = ("fixed", "bank", "polynomial")
+#: default (``polynomial`` needs polynomial methods); ``follow_estimate`` steers (bank,
+#: or polynomial for ``rlsfip_*``) towards the tracked estimate (sim.study.follow).
+STEERING_MODES = ("fixed", "bank", "polynomial", "follow_estimate")
 #: Longest trajectory time a scenario may give, s (a day: anything longer is a typo).
 _MAX_TIME_S = 86400.0
 _ABS_DEG = 3600.0
@@ -225,8 +227,11 @@ class MotionConfig(Section):
 
     head: HeadMotionConfig = Field(default_factory=HeadMotionConfig)
     sources: dict[str, SourceMotionConfig] = Field(default_factory=dict)
-    steering: list[Literal["fixed", "bank", "polynomial"]] = Field(
+    steering: list[Literal["fixed", "bank", "polynomial", "follow_estimate"]] = Field(
         default_factory=lambda: list(STEERING_MODES[:2]))
+    follow_method: str = "srp_phat"       # a localiser of sim.localize.estimate.METHODS
+    follow_frame_s: float = Field(0.25, gt=0, le=2.0)
+    follow_hop_s: float = Field(0.125, gt=0, le=2.0)
     bank_step_deg: float = Field(5.0, gt=0, le=90)
     max_angle_step_deg: float = Field(DEFAULT_ANGLE_STEP_DEG, gt=0, le=45)
     max_move_step_m: float = Field(DEFAULT_MOVE_STEP_M, gt=0, le=1.0)
@@ -243,8 +248,13 @@ class MotionConfig(Section):
             raise ValueError(f"steering modes must be distinct (got {v})")
         return v
 
+    @field_validator("follow_method")
+    @classmethod
+    def _follow_method(cls, v):
+        return localiser_name(v)
+
     @field_validator("bank_step_deg", "max_angle_step_deg", "max_move_step_m", "max_hop_s",
-                     "tail_move_step_m", "frame_s")
+                     "tail_move_step_m", "frame_s", "follow_frame_s", "follow_hop_s")
     @classmethod
     def _finite(cls, v):
         return finite(v)

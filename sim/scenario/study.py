@@ -14,17 +14,30 @@ from pydantic import Field, ValidationError, ValidationInfo, field_validator, mo
 
 from beamforming.registry import METHODS, method_params
 from sim.limits import MAX_LEVEL_DB
+from sim.localize.estimate import METHODS as LOCALISERS
 from sim.radiation.spec import PATTERNS, DirectivitySpec
 from sim.scenario.errors import Problems, short, translate
 from sim.scenario.fields import Section, angles, finite, step_divides_180
 from sim.scenario.sections import DirectivityConfig
 
-__all__ = ["StudyConfig", "BeamformerConfig", "DEFAULT_METHODS", "SHARED_PARAMS"]
+__all__ = ["StudyConfig", "BeamformerConfig", "DEFAULT_METHODS", "SHARED_PARAMS",
+           "STATIC_STEERING", "localiser_name"]
 
 #: The methods of a scenario without a ``methods`` list: the study's two designs.
 DEFAULT_METHODS = ("rlsfi_1d", "rlsfi_2d")
+#: How a static study steers its beamformers (``study.steering``; sim.evaluate.steering):
+#: at the true target direction, or at the direction localised from the scene's mixture.
+STATIC_STEERING = ("oracle", "estimated")
 #: Section-level parameters that apply to every listed method that has them.
 SHARED_PARAMS = ("wng_db", "beamwidth_deg", "grid_step_deg")
+
+
+def localiser_name(v):
+    """``v`` if it names a localiser of :data:`sim.localize.estimate.METHODS`."""
+    if v not in LOCALISERS:
+        raise ValueError(f"must be a localiser, one of {', '.join(LOCALISERS)} "
+                         f"(got {short(v)})")
+    return v
 
 
 class StudyConfig(Section):
@@ -41,6 +54,26 @@ class StudyConfig(Section):
     target_level_db: float = Field(0.0, ge=-MAX_LEVEL_DB, le=MAX_LEVEL_DB)
     interferer_level_db: float = Field(0.0, ge=-MAX_LEVEL_DB, le=MAX_LEVEL_DB)
     source_directivity: Any = "omni"      # a pattern name or a directivity section
+    steering: list[str] = Field(default_factory=lambda: ["oracle"])
+    steering_method: str = "srp_phat"     # a localiser of sim.localize.estimate.METHODS
+    steering_duration_s: float = Field(4.0, gt=0, le=60)
+    steering_vote_frame_s: float | None = Field(0.064, gt=0, le=1)
+
+    @field_validator("steering", mode="before")
+    @classmethod
+    def _steering(cls, v):
+        v = [v] if isinstance(v, str) else v
+        if not isinstance(v, list) or not v or any(x not in STATIC_STEERING for x in v):
+            raise ValueError(f"must be one of {', '.join(STATIC_STEERING)} or a list of "
+                             f"them (got {short(v)})")
+        if len(set(v)) != len(v):
+            raise ValueError(f"steering modes must be distinct (got {short(v)})")
+        return v
+
+    @field_validator("steering_method")
+    @classmethod
+    def _steering_method(cls, v):
+        return localiser_name(v)
 
     @field_validator("source_directivity", mode="before")
     @classmethod

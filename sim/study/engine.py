@@ -43,14 +43,16 @@ from sim.evaluate.pipeline import PerScene, eval_inputs, per_scene_stage, score_
 from sim.evaluate.plan import StudyPlan, check_study_memory, column, dry_signals, run_plan
 from sim.evaluate.progress import progress_bar
 from sim.evaluate.rirs import apply_mismatch, source_rirs
-from sim.evaluate.scene_designs import scene_methods
+from sim.evaluate.scene_designs import scene_methods, scene_noise_stds
 from sim.evaluate.scenes import EvalInputs, channel_response, firs_of, plan_units
+from sim.evaluate.steering import estimated_looks, steered_plan
 from sim.plugins import import_plugins
 from sim.scenario import load_scenario
 from sim.scene import build_head, build_room
 from sim.study.asr import asr_columns, check_study_transcripts, score_columns, study_utterances
 from sim.study.page import listening_audio
 from sim.study.report import summary_table, write_report
+from sim.study.steering_report import steering_table, write_steering_report
 
 __all__ = ["StudyResult", "run_study"]
 
@@ -89,11 +91,18 @@ class StudyResult:
     files: list = field(default_factory=list)
     scene_designs: dict = field(default_factory=dict)
     audio: dict = field(default_factory=dict)     # excerpts for the listening page
+    #: per-scene DOA errors of the estimated looks (``study.steering`` with
+    #: ``estimated``; :data:`sim.evaluate.steering.DOA_COLUMNS`), else None
+    doa: pd.DataFrame | None = None
 
     def summary(self) -> pd.DataFrame:
-        """Per (theta_int, target azimuth) table (see :func:`sim.study.report.summary_table`)."""
-
-        return summary_table(self.scenes, self.plan.methods, self.plan.metrics)
+        """Per (theta_int, target azimuth) table (see :func:`sim.study.report.summary_table`;
+        of the first steering mode where the scenes have a ``steering`` column)."""
+        scenes = self.scenes
+        if "steering" in scenes:
+            scenes = scenes[scenes.steering == scenes.steering.iloc[0]].drop(
+                columns="steering")
+        return summary_table(scenes, self.plan.methods, self.plan.metrics)
 
 
 # -- stages ----------------------------------------------------------------------------
@@ -128,9 +137,10 @@ def _setup(scenario, quick, cache, workers, scene_filter, duration_s) -> StudySe
     return StudySetup(scenario, plan, cache, workers, head, TransferMemo(head))
 
 
-def fixed_designs(setup: StudySetup) -> dict:
-    """``{(look key, method): DesignResult}`` of the methods not designed per scene."""
-    plan = setup.plan
+def fixed_designs(setup: StudySetup, plan: StudyPlan | None = None) -> dict:
+    """``{(look key, method): DesignResult}`` of the methods not designed per scene
+    (of ``plan``, default the setup's)."""
+    plan = setup.plan if plan is None else plan
     looks = list({direction_key(s.look): s.look for s in plan.scenes}.values())
     per = set(scene_methods(plan.methods, plan.method_params))
     return design_beamformers(setup.head, looks, [m for m in plan.methods if m not in per],
@@ -233,6 +243,48 @@ def _run_info(setup: StudySetup, inputs: EvalInputs, n_designs: int, per: PerSce
     return info
 
 
+def _estimated(setup: StudySetup, rirs: dict, dry: dict) -> tuple:
+    """``(looks, doa table)`` localised from the scenes' mixtures where the study steers
+    from estimates (``study.steering``), else ``(None, None)``."""
+    study, plan = setup.scenario.study, setup.plan
+    if "estimated" not in study.steering:
+        return None, None
+    n = len(next(iter(dry.values())))
+    return estimated_looks(plan, setup.head, rirs, dry, study,
+                           setup.scenario.beamformer.grid_step_deg,
+                           scene_noise_stds(plan, dry, rirs, n))
+
+
+def _evaluate(setup: StudySetup, plan: StudyPlan, rirs: dict, dry: dict, executor,
+              progress: bool, timings: dict) -> tuple:
+    """``(designs, per-scene stage, inputs, asr, rows)`` of one steering of the plan."""
+    t0 = time.perf_counter()
+    designs = fixed_designs(setup, plan)
+    timings["designs_s"] = timings.get("designs_s", 0.0) + time.perf_counter() - t0
+    t0 = time.perf_counter()
+    per = per_scene_stage(setup.head, plan, rirs, dry, setup.memo)
+    timings["scene_designs_s"] = timings.get("scene_designs_s", 0.0) + time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    bar = progress_bar(sum(len(plan.methods) + 1 for _ in plan.scenes), progress,
+                       f"{plan.name}: scenes x channels", unit="scene-channel")
+    asr = None
+    try:
+        with executor:
+            inputs = eval_inputs(setup.head, plan, rirs, dry, firs_of(designs), per, executor)
+            if "asr" in plan.metrics:
+                asr = asr_stage(inputs, plan, per, setup.workers)
+                inputs.asr_utterances = asr.utterances
+            rows = score_plan(plan, inputs, per, executor, bar)
+    finally:
+        bar.close()
+    if asr is not None:
+        for s in plan.scenes:
+            rows[s.index] = {**asr.dry_scores.get(s.target, {}), **rows[s.index]}
+    timings["evaluation_s"] = timings.get("evaluation_s", 0.0) + time.perf_counter() - t0
+    return designs, per, inputs, asr, rows
+
+
 def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True,
               cache: Cache | str | os.PathLike | None = None, *, workers: int | None = None,
               scene_filter=None, duration_s: float | None = None,
@@ -269,46 +321,30 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     plan = setup.plan
     executor = Executor(setup.workers, scheduler, plugins=setup.scenario.plugins)
     t0 = time.perf_counter()
-    designs = fixed_designs(setup)
-    timings["designs_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
     rirs = study_rirs(setup)
     timings["rirs_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     dry = dry_signals(plan)
     timings["speech_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    per = per_scene_stage(setup.head, plan, rirs, dry, setup.memo)
-    timings["scene_designs_s"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    bar = progress_bar(sum(len(plan.methods) + 1 for _ in plan.scenes), progress,
-                       f"{plan.name}: scenes x channels", unit="scene-channel")
-    asr = None
-    try:
-        with executor:
-            inputs = eval_inputs(setup.head, plan, rirs, dry, firs_of(designs), per, executor)
-            if "asr" in plan.metrics:
-                asr = asr_stage(inputs, plan, per, setup.workers)
-                inputs.asr_utterances = asr.utterances
-            rows = score_plan(plan, inputs, per, executor, bar)
-    finally:
-        bar.close()
-    if asr is not None:
-        for s in plan.scenes:
-            rows[s.index] = {**asr.dry_scores.get(s.target, {}), **rows[s.index]}
-    timings["evaluation_s"] = time.perf_counter() - t0
-
-    df = scene_table(plan, rows)
+    looks, doa = _estimated(setup, rirs, dry)
+    timings["localisation_s"] = time.perf_counter() - t0
+    modes = setup.scenario.study.steering
+    runs = {mode: _evaluate(setup, steered_plan(plan, looks if mode == "estimated" else None),
+                            rirs, dry, executor, progress, timings) for mode in modes}
+    designs, per, inputs, asr, rows = runs[modes[0]]
+    df = scene_table(plan, rows) if modes == ["oracle"] else \
+        steering_table({m: scene_table(plan, r[4]) for m, r in runs.items()})
     curves = design_curves(designs, per.designs)
     timings["total_s"] = time.perf_counter() - t_start
     info = _run_info(setup, inputs, len(designs) + len(per.designs), per, asr, quick)
     result = StudyResult(scenes=df, designs=designs, design_curves=curves, plan=plan,
-                         timings=timings, info=info, scene_designs=per.designs)
+                         timings=timings, info=info, scene_designs=per.designs, doa=doa)
     if out_dir is not None:
         result.audio = listening_audio(plan.scenes, plan.methods, inputs, per.methods)
         t0 = time.perf_counter()
-        result.files = write_report(result, out_dir)
+        result.files = write_report(result, out_dir) if modes == ["oracle"] else \
+            write_steering_report(result, out_dir)
         timings["report_s"] = time.perf_counter() - t0
         timings["total_s"] = time.perf_counter() - t_start
     return result

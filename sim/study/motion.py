@@ -29,6 +29,8 @@ import os
 import time
 from dataclasses import dataclass, field
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 from scipy.signal import oaconvolve
@@ -55,6 +57,7 @@ from sim.plugins import import_plugins
 from sim.radiation.spec import make_directivity
 from sim.scenario import derive_seed, load_scenario
 from sim.scene import build_head, build_room
+from sim.study.follow import FOLLOW, FOLLOW_COLUMNS, follow_mode, followed_looks
 from sim.study.motion_report import write_motion_report
 
 __all__ = ["MotionResult", "run_motion_study", "source_schedule"]
@@ -72,6 +75,8 @@ class MotionResult:
     timings: dict
     info: dict
     files: list = field(default_factory=list)
+    #: per-frame DOA errors of ``follow_estimate`` steering (sim.study.follow), else None
+    doa: pd.DataFrame | None = None
 
 
 def source_schedule(scenario, name, position, n, head_position):
@@ -174,6 +179,7 @@ class MotionScores:
     frames: list = field(default_factory=list)
     per_frame: dict = field(default_factory=dict)
     plane_off: dict = field(default_factory=dict)
+    doa: list = field(default_factory=list)      # per-frame DOA errors of follow_estimate
 
     def add(self, prefix, steer, ref, outs, group, plan, frame_s: float) -> None:
         """Score the outputs ``outs`` of the scenes ``group`` against ``ref``."""
@@ -226,6 +232,23 @@ def _steered(st: _Steering, m: str, steer: str, sch, dirs):
     return SteeredBeamformer(firs, idx, sch.hop if steer != "static" else n, n)
 
 
+def _follow(st: _Steering, out: MotionScores, images: MovingImages, s, sch, dirs, mo,
+            m0: int) -> None:
+    """Scene ``s`` through every method steered towards its tracked estimate
+    (:mod:`sim.study.follow`); its per-frame DOA errors into ``out.doa``."""
+    timg = images.moving[(s.target, s.target_position)]
+    iimg = sum(images.moving[src] for src in s.interferers)
+    f = followed_looks(timg + iimg, st.plan.fs, st.head, sch.times_s, dirs,
+                       1 + len(s.interferers), mo.follow_method, mo.follow_frame_s,
+                       mo.follow_hop_s)
+    out.doa.append(f.frames.assign(scene=s.index))
+    out.add("input", FOLLOW, timg[m0], [timg[m0] + iimg[m0]], [s], st.plan, mo.frame_s)
+    for m in st.plan.methods:
+        sb = _steered(st, m, follow_mode(m), sch, f.directions)
+        ref = sb(timg)
+        out.add(m, FOLLOW, ref, [ref + sb(iimg)], [s], st.plan, mo.frame_s)
+
+
 def steered_scores(scenario, plan, head, images: MovingImages, n: int, cache: Cache,
                    progress: bool) -> MotionScores:
     """Every scene through the input microphone and every (method, steering)."""
@@ -244,6 +267,10 @@ def steered_scores(scenario, plan, head, images: MovingImages, n: int, cache: Ca
             sch = images.schedules[(tname, tkey)]
             dirs, _ = sch.directions(tname)
             for steer in modes:
+                if steer == FOLLOW:
+                    for s in group:
+                        _follow(st, out, images, s, sch, dirs, mo, m0)
+                    continue
                 imgs = images.still if steer == "static" else images.moving
                 timg = imgs[(tname, tkey)]
                 iimgs = [sum(imgs[src] for src in s.interferers) for s in group]
@@ -334,6 +361,12 @@ def run_motion_study(scenario, quick: bool = False, out_dir=None, progress: bool
                          fwsegsnr_params(plan.fs), plan.fs)
     result = MotionResult(scenes=df, frames=fr, track=track, plane=plane, plan=plan,
                           timings=timings, info=info)
+    if scores.doa:
+        result.doa = pd.concat(scores.doa, ignore_index=True)[list(FOLLOW_COLUMNS)]
     if out_dir is not None:
         result.files = write_motion_report(result, out_dir)
+        if result.doa is not None:
+            p = Path(out_dir) / "doa_errors.csv"
+            result.doa.to_csv(p, index=False, float_format="%.6f")
+            result.files.append(p)
     return result

@@ -1,0 +1,159 @@
+"""The report of a static study steered several ways (``study.steering``), side by side.
+
+* ``<mode>/`` -- the full study report of each steering mode (``oracle``: at the true
+  target direction; ``estimated``: at the direction localised from the scene's mixture,
+  :mod:`sim.evaluate.steering`), as :func:`sim.study.report.write_report` writes it;
+* ``fwsegsnr.csv`` -- the summary table of every mode, with a ``steering`` column;
+* ``asr.csv`` -- likewise, where the study scores speech recognition;
+* ``results.csv`` -- one row per (scene, steering);
+* ``doa_errors.csv`` -- one row per scene: the true and estimated target direction, the
+  rounded look the design used and the errors (:data:`sim.evaluate.steering.DOA_COLUMNS`);
+* ``steering.md`` -- per method, the mean fwSegSNR of each mode, the mean paired
+  difference from oracle steering with its 95 % interval over the scenes, the DOA error
+  distribution and the difference split by the size of the error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from sim.study.asr import asr_table
+from sim.study.report import write_report
+from sim.study.tables import summary_table
+
+__all__ = ["steering_table", "paired_differences", "doa_summary", "write_steering_report"]
+
+#: DOA error thresholds of the report's distribution and split, deg.
+ERROR_BINS_DEG = (2.0, 5.0, 10.0, 20.0)
+_KEYS = ["theta_int_deg", "target_azimuth_deg", "interferer_azimuth_deg"]
+
+
+def steering_table(tables: dict) -> pd.DataFrame:
+    """One scene table per steering mode ``{mode: DataFrame}`` as one table with a
+    ``steering`` column after the scene's keys."""
+    parts = []
+    for mode, df in tables.items():
+        d = df.copy()
+        d.insert(len(_KEYS), "steering", mode)
+        parts.append(d)
+    return pd.concat(parts, ignore_index=True)
+
+
+def _mode(scenes: pd.DataFrame, mode: str) -> pd.DataFrame:
+    return scenes[scenes.steering == mode].drop(columns="steering").reset_index(drop=True)
+
+
+def paired_differences(scenes: pd.DataFrame, methods, reference: str = "oracle"
+                       ) -> pd.DataFrame:
+    """Per (mode other than ``reference``, channel): mean fwSegSNR of both, the mean
+    scene-paired difference, its sample std and 95 % t interval, and the scenes."""
+    ref = _mode(scenes, reference).set_index(_KEYS)
+    rows = []
+    for mode in [m for m in scenes.steering.unique() if m != reference]:
+        other = _mode(scenes, mode).set_index(_KEYS).loc[ref.index]
+        for ch in ["input", *methods]:
+            d = (other[f"{ch}_db"] - ref[f"{ch}_db"]).to_numpy()
+            half = float(stats.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size)) \
+                if d.size > 1 else float("nan")
+            rows.append(dict(steering=mode, channel=ch, n_scenes=int(d.size),
+                             reference_db=float(ref[f"{ch}_db"].mean()),
+                             steered_db=float(other[f"{ch}_db"].mean()),
+                             difference_db=float(d.mean()),
+                             difference_std_db=float(d.std(ddof=1)) if d.size > 1 else 0.0,
+                             ci95_low_db=float(d.mean()) - half,
+                             ci95_high_db=float(d.mean()) + half,
+                             reference_std_db=float(ref[f"{ch}_db"].std(ddof=1))))
+    return pd.DataFrame(rows)
+
+
+def doa_summary(doa: pd.DataFrame) -> dict:
+    """Median, 90th percentile and largest target error (deg) and the scenes within
+    each of :data:`ERROR_BINS_DEG`."""
+    e = doa.error_deg.to_numpy()
+    return dict(n=int(e.size), median=float(np.median(e)),
+                p90=float(np.percentile(e, 90)), max=float(e.max()),
+                within={b: int((e <= b).sum()) for b in ERROR_BINS_DEG})
+
+
+def _split_lines(scenes, doa, methods, mode: str) -> list[str]:
+    ref = _mode(scenes, "oracle").set_index(_KEYS)
+    est = _mode(scenes, mode).set_index(_KEYS).loc[ref.index]
+    err = doa.set_index(_KEYS).loc[ref.index, "error_deg"].to_numpy()
+    lines = ["| target error | scenes | " + " | ".join(f"{m} difference / dB"
+                                                     for m in methods) + " |",
+             "| --- | ---: |" + " ---: |" * len(methods)]
+    edges = (0.0, *ERROR_BINS_DEG, np.inf)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        sel = (err > lo) & (err <= hi) if lo > 0 else err <= hi
+        if not sel.any():
+            continue
+        diffs = [float((est[f"{m}_db"] - ref[f"{m}_db"]).to_numpy()[sel].mean())
+                 for m in methods]
+        name = f"<= {hi:g} deg" if lo == 0 else (f"> {lo:g} deg" if np.isinf(hi)
+                                                 else f"{lo:g}-{hi:g} deg")
+        lines.append(f"| {name} | {int(sel.sum())} | "
+                     + " | ".join(f"{d:+.2f}" for d in diffs) + " |")
+    return lines
+
+
+def steering_markdown(scenes, doa, methods, name: str) -> str:
+    """``steering.md``: oracle against estimated steering (see the module docstring)."""
+    lines = [f"# Steering from estimates, scenario {name}", ""]
+    if "oracle" not in set(scenes.steering):
+        lines += ["Only estimated steering was run: no oracle to compare with.", ""]
+    else:
+        pd_ = paired_differences(scenes, methods)
+        lines += ["Mean fwSegSNR over the scenes (dB), oracle and estimated steering, and "
+                  "the scene-paired difference (estimated - oracle) with its 95 % t interval "
+                  "over the scenes; `oracle std` is the oracle's spread over the scenes.", "",
+                  "| channel | scenes | oracle | estimated | difference | 95 % interval | "
+                  "oracle std |", "| --- | ---: | ---: | ---: | ---: | --- | ---: |"]
+        for _, r in pd_.iterrows():
+            lines.append(f"| {r.channel} | {r.n_scenes} | {r.reference_db:.2f} | "
+                         f"{r.steered_db:.2f} | {r.difference_db:+.2f} | "
+                         f"[{r.ci95_low_db:+.2f}, {r.ci95_high_db:+.2f}] | "
+                         f"{r.reference_std_db:.2f} |")
+        lines += ["", "The difference by the size of the target's DOA error:", ""]
+        lines += _split_lines(scenes, doa, methods, "estimated") + [""]
+    s = doa_summary(doa)
+    within = ", ".join(f"{v} within {k:g} deg" for k, v in s["within"].items())
+    lines += [f"Target DOA error ({doa.method.iloc[0]}, great circle, {s['n']} scenes): "
+              f"median {s['median']:.2f} deg, 90th percentile {s['p90']:.2f} deg, largest "
+              f"{s['max']:.2f} deg; {within}. Per scene: `doa_errors.csv`.", ""]
+    return "\n".join(lines)
+
+
+def write_steering_report(result, out_dir) -> list[Path]:
+    """Write the report files of a study with a ``steering`` column (see the module
+    docstring); returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plan, scenes = result.plan, result.scenes
+    modes = list(dict.fromkeys(scenes.steering))
+    files = []
+    for mode in modes:
+        files += write_report(replace(result, scenes=_mode(scenes, mode)), out / mode)
+    summ = [summary_table(_mode(scenes, m), plan.methods, plan.metrics)
+            .drop(columns=["n_interferer_positions"]).assign(steering=m) for m in modes]
+    tables = {"fwsegsnr.csv": pd.concat(summ, ignore_index=True), "results.csv": scenes}
+    if "asr" in plan.metrics:
+        tables["asr.csv"] = pd.concat([asr_table(_mode(scenes, m), plan.methods)
+                                       .assign(steering=m) for m in modes], ignore_index=True)
+    if result.doa is not None:
+        tables["doa_errors.csv"] = result.doa
+    for fname, df in tables.items():
+        if "steering" in df and fname != "results.csv":
+            df = df[["steering"] + [c for c in df.columns if c != "steering"]]
+        p = out / fname
+        df.to_csv(p, index=False, float_format="%.6f")
+        files.append(p)
+    if result.doa is not None:
+        p = out / "steering.md"
+        p.write_text(steering_markdown(scenes, result.doa, plan.methods, plan.name))
+        files.append(p)
+    return files
