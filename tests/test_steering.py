@@ -163,3 +163,23 @@ def test_follow_estimate_on_a_moving_scene(tmp_path):
     fw = pd.read_csv(out / "fwsegsnr.csv")
     assert "follow_estimate" in set(fw.steering)
     assert len(pd.read_csv(out / "doa_errors.csv")) == len(r.doa)
+
+
+def test_follow_holds_the_look_while_only_another_talker_is_tracked(monkeypatch):
+    """The target silent from 1 to 2 s (only the decoy estimated, its track confirmed,
+    the target's dead): no track within the gate of the target, the look is held."""
+    a = Directions.from_degrees([90.0], [90.0]).vectors[0]
+    decoy = Directions.from_degrees([30.0], [90.0]).vectors[0]
+    frames = np.arange(0.125, 3.0, 0.125)
+
+    def fake(mixture, fs, head, n_sources, method, grid, *, frame_s, hop_s):
+        dirs = tuple(Directions.from_vectors(np.vstack(
+            [decoy, decoy] if 1.0 <= t < 2.0 else [a, decoy])) for t in frames)
+        return FrameEstimates(frames, dirs, np.ones((len(frames), 2)), method)
+    monkeypatch.setattr(follow, "estimate_doa_frames", fake)
+    poses = np.arange(0.0, 3.0, 0.01)
+    truth = Directions.from_vectors(np.repeat(a[None, :], poses.size, axis=0))
+    f = follow.followed_looks(np.zeros((12, 48000)), 16000, None, poses, truth, 2,
+                              "srp_phat", 0.25, 0.125)
+    assert np.allclose(f.directions.vectors, a, atol=1e-6)
+    assert not f.frames.tracked[(f.frames.time_s >= 1.5) & (f.frames.time_s < 2.0)].any()

@@ -7,7 +7,9 @@ tracks them (:func:`sim.localize.tracking.track_directions`). At each frame the 
 the confirmed track nearest the target's true direction (the identity of the talker to
 follow is taken from the truth, as for the static study's estimated steering,
 :mod:`sim.evaluate.steering`; without a confirmed track, the frame's raw estimate
-nearest it). A frame's look is known when the frame ends, so each pose of the schedule
+nearest it). Where none lies within the tracker's gate (``TrackerConfig.gate_deg``) of
+the target -- the target paused and its track died, only the interferer's is left --
+no track is the target's, and the last look is held. A frame's look is known when the frame ends, so each pose of the schedule
 is steered by the last frame that ended before it: causal, one frame late at most
 (the poses before the first frame ends take the first frame's look). The looks at the
 pose times then steer the bank or the polynomial beamformer as the true directions do
@@ -23,7 +25,7 @@ import pandas as pd
 
 from sim.geometry import Directions
 from sim.localize.estimate import estimate_doa_frames
-from sim.localize.tracking import track_directions
+from sim.localize.tracking import TrackerConfig, track_directions
 
 __all__ = ["FOLLOW", "FOLLOW_COLUMNS", "FollowedLooks", "follow_mode", "followed_looks"]
 
@@ -49,17 +51,25 @@ class FollowedLooks:
     frames: pd.DataFrame
 
 
-def _frame_looks(est, points, truth_at) -> tuple[np.ndarray, np.ndarray]:
+def _frame_looks(est, points, truth_at, gate_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """(K, 3) look per frame and whether it came from a confirmed track."""
     by_frame: dict = {}
     for p in points:
         by_frame.setdefault(p.frame, []).append(p.vector)
     looks, tracked = [], []
+    cos_gate = np.cos(np.deg2rad(gate_deg))
     for k, t in enumerate(est.times_s):
         cand = by_frame.get(k)
-        tracked.append(cand is not None)
-        cand = np.array(cand) if cand is not None else est.directions[k].vectors
-        looks.append(cand[int(np.argmax(cand @ truth_at(t)))])
+        is_track = cand is not None
+        cand = np.array(cand) if is_track else est.directions[k].vectors
+        cos = cand @ truth_at(t)
+        best = int(np.argmax(cos))
+        if cos[best] < cos_gate and looks:      # none is the target's: hold the last look
+            looks.append(looks[-1])
+            tracked.append(False)
+        else:
+            looks.append(cand[best])
+            tracked.append(is_track)
     return np.array(looks), np.array(tracked)
 
 
@@ -91,14 +101,15 @@ def followed_looks(mixture, fs: float, head, pose_times_s, truth: Directions,
     pose_t = np.asarray(pose_times_s, float)
     est = estimate_doa_frames(mixture, fs, head, n_sources, method, grid,
                               frame_s=frame_s, hop_s=hop_s)
-    points = track_directions(est.times_s, [d.vectors for d in est.directions])
+    config = TrackerConfig()
+    points = track_directions(est.times_s, [d.vectors for d in est.directions], config)
     tv = truth.vectors
 
     def truth_at(t):
         return tv[min(int(np.searchsorted(pose_t, t, side="right")) - 1, len(tv) - 1)
                   if t >= pose_t[0] else 0]
 
-    looks, tracked = _frame_looks(est, points, truth_at)
+    looks, tracked = _frame_looks(est, points, truth_at, config.gate_deg)
     ready = est.times_s + frame_s / 2                   # a frame's look is known at its end
     idx = np.clip(np.searchsorted(ready, pose_t, side="right") - 1, 0, len(looks) - 1)
     d = Directions.from_vectors(looks)

@@ -61,7 +61,8 @@ def _figure(frames, track, channels, path: Path, title: str):
                     continue
                 lab = LABELS.get(c, c) + (", still scene" if st == "static" else
                                           ", moving" if c == "input" else f", {st}")
-                ax.plot(d.time_s, d.fwsegsnr_db, linestyle=_STYLE[st], color=METHOD_COLOURS.get(c),
+                ax.plot(d.time_s, d.fwsegsnr_db, linestyle=_STYLE[st],
+                        color=METHOD_COLOURS.get(c),
                         label=lab, lw=0.9 if st == "static" else 1.4)
         ax.set_xlabel("time (s)")
         ax.set_title(f"interferer theta = {th:g} deg")
