@@ -66,6 +66,23 @@ def test_exact_estimate_steers_as_the_oracle(tmp_path, monkeypatch):
         assert (out / f).exists(), f
 
 
+def test_scenes_of_one_target_with_different_looks_each_use_their_own(tmp_path,
+                                                                       monkeypatch):
+    """Two scenes of one target: the first steered 40 deg off, the second exactly. The
+    second's estimated row equals its oracle row (the scenes of a target are scored in
+    one unit per look, not with the first scene's look), the first's does not."""
+    def looks(plan, head, rirs, dry, study, step, noise_stds=None):
+        s0, s1 = plan.scenes
+        off = Directions.from_degrees([s0.look.azimuth_deg[0] + 40.0], [90.0])
+        return {s0.index: off, s1.index: s1.look}, None
+    monkeypatch.setattr(engine, "estimated_looks", looks)
+    r = run_study(_study(tmp_path), quick=True, progress=False, cache=tmp_path / "c",
+                  workers=1)
+    o, e = (r.scenes[r.scenes.steering == m] for m in ("oracle", "estimated"))
+    assert np.isclose(o.rlsfi_2d_db.iloc[1], e.rlsfi_2d_db.iloc[1], rtol=0, atol=1e-9)
+    assert abs(o.rlsfi_2d_db.iloc[0] - e.rlsfi_2d_db.iloc[0]) > 0.1
+
+
 def test_estimated_looks_find_the_target_in_the_mixture(tmp_path):
     """Scenes with the interferer 45 and 75 deg away: the target localised from 1.5 s of
     the mixture (srp_phat, 64 ms votes) within 3 deg (measured 0.5-1.5 deg), the look

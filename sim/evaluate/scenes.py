@@ -231,9 +231,8 @@ def lpt_makespan(costs: Iterable[float], workers: int) -> float:
 def _units(groups: dict, shared: list, per_scene: Sequence[str], pieces: int) -> list[Unit]:
     size = max(1, -(-max(len(g) for g in groups.values()) // pieces))
     units = []
-    for (tname, tkey), group in groups.items():
+    for (tname, tkey, look), group in groups.items():
         srcs = tuple(SceneSources(s.index, s.interferers) for s in group)
-        look = direction_key(group[0].look)
         for ch in shared:
             ch = ch if isinstance(ch, Channel) else Channel(ch, (look, ch))
             units += [Unit(ch, tname, tkey, part) for part in _chunks(srcs, size)]
@@ -254,8 +253,8 @@ def plan_units(scenes: Sequence, methods: Sequence[str], per_scene: Sequence[str
     repeats the target's render and analysis once more per piece.
     """
     groups: dict = {}
-    for s in scenes:
-        groups.setdefault((s.target, s.target_position), []).append(s)
+    for s in scenes:          # a group shares its channels: one look (steering from estimates)
+        groups.setdefault((s.target, s.target_position, direction_key(s.look)), []).append(s)
     shared = [Channel("input")] + [m for m in methods if m not in per_scene]
     plans = [_units(groups, shared, per_scene, p) for p in (SPLITS if workers > 1 else (1,))]
     units = min(plans, key=lambda u: lpt_makespan([x.cost for x in u], workers))
