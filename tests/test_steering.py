@@ -125,6 +125,18 @@ def test_bad_follow_method_gives_one_line(tmp_path):
     assert "motion.follow_method: must be a localiser" in msg and len(msg.splitlines()) == 1
 
 
+def test_static_steering_in_a_moving_scenario_gives_one_line(tmp_path):
+    d = yaml.safe_load((ROOT / "scenarios" / "turning_head_estimated.yaml").read_text())
+    d["study"]["steering"] = "estimated"
+    p = tmp_path / "m.yaml"
+    p.write_text(yaml.safe_dump(d))
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(p)
+    msg = str(e.value)
+    assert "study.steering: a moving study steers by motion.steering" in msg
+    assert len(msg.splitlines()) == 1, msg
+
+
 def _fake_frames(times, truth_of, decoy):
     def fake(mixture, fs, head, n_sources, method, grid, *, frame_s, hop_s):
         dirs = tuple(Directions.from_vectors(np.vstack([truth_of(t), decoy]))

@@ -294,6 +294,10 @@ def motion_problems(sc) -> list:
                 f"steering 'polynomial' needs polynomial methods only (rlsfip_1d, "
                 f"rlsfip_2d); beamformer.methods also lists {', '.join(other)}: remove "
                 f"'polynomial' or those methods")))
+    if sc.study is not None and sc.study.steering != ["oracle"]:
+        problems.append((("study", "steering"), (
+            "a moving study steers by motion.steering; leave study.steering out and list "
+            "'follow_estimate' in motion.steering to steer from estimates")))
     scenes = sc._expand()
     names = {s.name for scene in scenes for s in scene.sources}
     for name in mo.sources:

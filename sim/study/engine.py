@@ -12,6 +12,10 @@ direction known:
 * SI-SDR with the same reference/processed pairs (and PESQ / STOI if asked for);
 * averaged over the interferer positions per target azimuth (:mod:`sim.study.report`).
 
+``study.steering`` other than ``[oracle]``: the same run once per mode, ``estimated``
+with every scene's look localised from its mixture (:mod:`sim.evaluate.steering`),
+reported side by side (:mod:`sim.study.steering_report`).
+
 The engine never forms 12-channel mixtures (:mod:`sim.study.scoring`):
 
 1. RIRs are computed once per *distinct* source position (7 target + 12 interferer
