@@ -260,11 +260,13 @@ def _estimated(setup: StudySetup, rirs: dict, dry: dict) -> tuple:
 
 
 def _evaluate(setup: StudySetup, plan: StudyPlan, rirs: dict, dry: dict, executor,
-              progress: bool, timings: dict) -> tuple:
-    """``(designs, per-scene stage, inputs, asr, rows)`` of one steering of the plan."""
-    t0 = time.perf_counter()
-    designs = fixed_designs(setup, plan)
-    timings["designs_s"] = timings.get("designs_s", 0.0) + time.perf_counter() - t0
+              progress: bool, timings: dict, designs: dict | None = None) -> tuple:
+    """``(designs, per-scene stage, inputs, asr, rows)`` of one steering of the plan
+    (``designs``: its fixed designs if already made)."""
+    if designs is None:
+        t0 = time.perf_counter()
+        designs = fixed_designs(setup, plan)
+        timings["designs_s"] = timings.get("designs_s", 0.0) + time.perf_counter() - t0
     t0 = time.perf_counter()
     per = per_scene_stage(setup.head, plan, rirs, dry, setup.memo)
     timings["scene_designs_s"] = timings.get("scene_designs_s", 0.0) + time.perf_counter() - t0
@@ -324,6 +326,11 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     setup = _setup(scenario, quick, cache, workers, scene_filter, duration_s)
     plan = setup.plan
     executor = Executor(setup.workers, scheduler, plugins=setup.scenario.plugins)
+    modes = setup.scenario.study.steering
+    t0 = time.perf_counter()
+    # the oracle's designs before the RIRs, as always: an interrupted run keeps both
+    oracle = fixed_designs(setup) if "oracle" in modes else None
+    timings["designs_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     rirs = study_rirs(setup)
     timings["rirs_s"] = time.perf_counter() - t0
@@ -333,9 +340,9 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     t0 = time.perf_counter()
     looks, doa = _estimated(setup, rirs, dry)
     timings["localisation_s"] = time.perf_counter() - t0
-    modes = setup.scenario.study.steering
     runs = {mode: _evaluate(setup, steered_plan(plan, looks if mode == "estimated" else None),
-                            rirs, dry, executor, progress, timings) for mode in modes}
+                            rirs, dry, executor, progress, timings,
+                            oracle if mode == "oracle" else None) for mode in modes}
     designs, per, inputs, asr, rows = runs[modes[0]]
     df = scene_table(plan, rows) if modes == ["oracle"] else \
         steering_table({m: scene_table(plan, r[4]) for m, r in runs.items()})
