@@ -114,27 +114,20 @@ def test_bad_steering_gives_one_line(tmp_path, study, where):
     assert where in msg and len(msg.splitlines()) == 1, msg
 
 
-def test_bad_follow_method_gives_one_line(tmp_path):
+@pytest.mark.parametrize("section, key, value, where", [
+    ("motion", "follow_method", "guess", "motion.follow_method: must be a localiser"),
+    ("study", "steering", "estimated",
+     "study.steering: a moving study steers by motion.steering"),
+])
+def test_bad_moving_steering_gives_one_line(tmp_path, section, key, value, where):
     d = yaml.safe_load((ROOT / "scenarios" / "turning_head_estimated.yaml").read_text())
-    d["motion"]["follow_method"] = "guess"
+    d[section][key] = value
     p = tmp_path / "m.yaml"
     p.write_text(yaml.safe_dump(d))
     with pytest.raises(ScenarioError) as e:
         load_scenario(p)
     msg = str(e.value)
-    assert "motion.follow_method: must be a localiser" in msg and len(msg.splitlines()) == 1
-
-
-def test_static_steering_in_a_moving_scenario_gives_one_line(tmp_path):
-    d = yaml.safe_load((ROOT / "scenarios" / "turning_head_estimated.yaml").read_text())
-    d["study"]["steering"] = "estimated"
-    p = tmp_path / "m.yaml"
-    p.write_text(yaml.safe_dump(d))
-    with pytest.raises(ScenarioError) as e:
-        load_scenario(p)
-    msg = str(e.value)
-    assert "study.steering: a moving study steers by motion.steering" in msg
-    assert len(msg.splitlines()) == 1, msg
+    assert where in msg and len(msg.splitlines()) == 1, msg
 
 
 def _fake_frames(times, truth_of, decoy):
