@@ -12,6 +12,10 @@ direction known:
 * SI-SDR with the same reference/processed pairs (and PESQ / STOI if asked for);
 * averaged over the interferer positions per target azimuth (:mod:`sim.study.report`).
 
+``study.steering`` other than ``[oracle]``: the same run once per mode, ``estimated``
+with every scene's look localised from its mixture (:mod:`sim.evaluate.steering`),
+reported side by side (:mod:`sim.study.steering_report`).
+
 The engine never forms 12-channel mixtures (:mod:`sim.study.scoring`):
 
 1. RIRs are computed once per *distinct* source position (7 target + 12 interferer
@@ -51,9 +55,10 @@ from sim.evaluate.plan import (
 )
 from sim.evaluate.progress import progress_bar
 from sim.evaluate.rirs import apply_mismatch, source_rirs
-from sim.evaluate.scene_designs import scene_methods
+from sim.evaluate.scene_designs import scene_methods, scene_noise_stds
 from sim.evaluate.scenes import Channel, EvalInputs, channel_response, firs_of, plan_units
 from sim.evaluate.scorer import response_measures
+from sim.evaluate.steering import estimated_looks, steered_plan
 from sim.plugins import import_plugins
 from sim.scenario import load_scenario
 from sim.scene import build_head, build_room
@@ -66,6 +71,7 @@ from sim.study.asr import (
 )
 from sim.study.page import listening_audio
 from sim.study.report import summary_table, write_report
+from sim.study.steering_report import steering_table, write_steering_report
 
 __all__ = ["StudyResult", "run_study"]
 
@@ -104,11 +110,18 @@ class StudyResult:
     files: list = field(default_factory=list)
     scene_designs: dict = field(default_factory=dict)
     audio: dict = field(default_factory=dict)     # excerpts for the listening page
+    #: per-scene DOA errors of the estimated looks (``study.steering`` with
+    #: ``estimated``; :data:`sim.evaluate.steering.DOA_COLUMNS`), else None
+    doa: pd.DataFrame | None = None
 
     def summary(self) -> pd.DataFrame:
-        """Per (theta_int, target azimuth) table (see :func:`sim.study.report.summary_table`)."""
-
-        return summary_table(self.scenes, self.plan.methods, self.plan.metrics)
+        """Per (theta_int, target azimuth) table (see :func:`sim.study.report.summary_table`;
+        of the first steering mode where the scenes have a ``steering`` column)."""
+        scenes = self.scenes
+        if "steering" in scenes:
+            scenes = scenes[scenes.steering == scenes.steering.iloc[0]].drop(
+                columns="steering")
+        return summary_table(scenes, self.plan.methods, self.plan.metrics)
 
 
 # -- stages ----------------------------------------------------------------------------
@@ -144,9 +157,10 @@ def _setup(scenario, quick, cache, workers, scene_filter, duration_s) -> StudySe
     return StudySetup(scenario, plan, cache, workers, head, TransferMemo(head))
 
 
-def fixed_designs(setup: StudySetup) -> dict:
-    """``{(look key, method): DesignResult}`` of the methods not designed per scene."""
-    plan = setup.plan
+def fixed_designs(setup: StudySetup, plan: StudyPlan | None = None) -> dict:
+    """``{(look key, method): DesignResult}`` of the methods not designed per scene
+    (of ``plan``, default the setup's)."""
+    plan = setup.plan if plan is None else plan
     looks = list({direction_key(s.look): s.look for s in plan.scenes}.values())
     per = set(scene_methods(plan.methods, plan.method_params))
     return design_beamformers(setup.head, looks, [m for m in plan.methods if m not in per],
@@ -196,6 +210,8 @@ class Repetition:
     per: PerScene
     asr: AsrSetup | None
     rows: dict
+    designs: dict
+    doa: pd.DataFrame | None = None
 
 
 def _timed(timings: dict, key: str, fn, *args):
@@ -205,15 +221,34 @@ def _timed(timings: dict, key: str, fn, *args):
     return out
 
 
-def _repetition(setup: StudySetup, r: int, executor, designs: dict, timings: dict,
-                bar) -> Repetition:
-    """Repetition ``r`` of the grid: its own seed's tail, speech and draws
-    (:func:`sim.evaluate.plan.repetition_plan`); the designs do not depend on the seed.
-    Stage times add up over the repetitions."""
+def _repetition(setup: StudySetup, r: int, executor, oracle: dict | None, timings: dict,
+                bar) -> dict:
+    """Repetition ``r`` of the grid under every steering mode of the study:
+    ``{mode: Repetition}``. Each repetition has its own seed's tail, speech and draws
+    (:func:`sim.evaluate.plan.repetition_plan`); the oracle's designs do not depend on the
+    seed, the estimated looks do (localised from this repetition's mixtures). Stage times
+    add up over the repetitions."""
     plan = repetition_plan(setup.plan, r)
     rsetup = replace(setup, plan=plan, scenario=repetition_scenario(setup.scenario, r))
     rirs = _timed(timings, "rirs_s", study_rirs, rsetup)
     dry = _timed(timings, "speech_s", dry_signals, plan)
+    looks, doa = _timed(timings, "localisation_s", _estimated, rsetup, rirs, dry)
+    out = {}
+    for mode in setup.scenario.study.steering:
+        if mode == "estimated":
+            mplan = steered_plan(plan, looks)
+            designs = _timed(timings, "designs_s", fixed_designs, setup, mplan)
+            out[mode] = _scored(setup, mplan, rirs, dry, designs, executor, timings, bar,
+                                doa.assign(repetition=r))
+        else:
+            out[mode] = _scored(setup, plan, rirs, dry, oracle, executor, timings, bar)
+    return out
+
+
+def _scored(setup: StudySetup, plan: StudyPlan, rirs: dict, dry: dict, designs: dict,
+            executor, timings: dict, bar, doa: pd.DataFrame | None = None) -> Repetition:
+    """One repetition's plan (one steering) scored: per-scene designs, renders, metrics,
+    the target's DRR and C50, ASR."""
     per = _timed(timings, "scene_designs_s", per_scene_stage, setup.head, plan, rirs, dry,
                  setup.memo)
     t0 = time.perf_counter()
@@ -229,7 +264,7 @@ def _repetition(setup: StudySetup, r: int, executor, designs: dict, timings: dic
             rows[s.index] = {**asr.dry_scores.get(s.target, {}), **rows[s.index],
                              N_UTTERANCES: len(asr.utterances[s.target])}
     timings["evaluation_s"] = timings.get("evaluation_s", 0.0) + time.perf_counter() - t0
-    return Repetition(plan, inputs, per, asr, rows)
+    return Repetition(plan, inputs, per, asr, rows, designs, doa)
 
 
 def target_measures(inputs: EvalInputs, plan: StudyPlan, per: PerScene,
@@ -244,6 +279,14 @@ def target_measures(inputs: EvalInputs, plan: StudyPlan, per: PerScene,
         resp = channel_response(inputs, Channel(ch, fir), scene.target_position)
         out[f"{ch}_drr_db"], out[f"{ch}_c50_db"] = response_measures(resp, plan.fs)
     return out
+
+
+def _repetitions_table(reps: list) -> pd.DataFrame:
+    """The scene tables of the repetitions, one below the other, ``repetition`` first."""
+    df = pd.concat([scene_table(rep.plan, rep.rows).assign(repetition=rep.plan.repetition)
+                    for rep in reps], ignore_index=True)
+    df.insert(0, "repetition", df.pop("repetition"))
+    return df
 
 
 def scene_table(plan: StudyPlan, rows: dict) -> pd.DataFrame:
@@ -312,6 +355,18 @@ def _run_info(setup: StudySetup, inputs: EvalInputs, n_designs: int, per: PerSce
     return info
 
 
+def _estimated(setup: StudySetup, rirs: dict, dry: dict) -> tuple:
+    """``(looks, doa table)`` localised from the scenes' mixtures where the study steers
+    from estimates (``study.steering``), else ``(None, None)``."""
+    study, plan = setup.scenario.study, setup.plan
+    if "estimated" not in study.steering:
+        return None, None
+    n = len(next(iter(dry.values())))
+    return estimated_looks(plan, setup.head, rirs, dry, study,
+                           setup.scenario.beamformer.grid_step_deg,
+                           scene_noise_stds(plan, dry, rirs, n))
+
+
 def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True,
               cache: Cache | str | os.PathLike | None = None, *, workers: int | None = None,
               scene_filter=None, duration_s: float | None = None,
@@ -347,35 +402,43 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     setup = _setup(scenario, quick, cache, workers, scene_filter, duration_s)
     plan = setup.plan
     executor = Executor(setup.workers, scheduler, plugins=setup.scenario.plugins)
+    modes = setup.scenario.study.steering
     t0 = time.perf_counter()
-    designs = fixed_designs(setup)
+    # the oracle's designs before the RIRs, as always: an interrupted run keeps both
+    oracle = fixed_designs(setup) if "oracle" in modes else None
     timings["designs_s"] = time.perf_counter() - t0
-    bar = progress_bar(plan.repetitions * sum(len(plan.methods) + 1 for _ in plan.scenes),
+    bar = progress_bar(plan.repetitions * len(modes) * sum(len(plan.methods) + 1
+                                                           for _ in plan.scenes),
                        progress, f"{plan.name}: scenes x channels", unit="scene-channel")
     reps = []
     try:
         with executor:
             for r in range(plan.repetitions):
-                reps.append(_repetition(setup, r, executor, designs, timings, bar))
+                reps.append(_repetition(setup, r, executor, oracle, timings, bar))
     finally:
         bar.close()
-    inputs, per, asr = reps[0].inputs, reps[0].per, reps[0].asr
-
-    df = pd.concat([scene_table(rep.plan, rep.rows).assign(repetition=rep.plan.repetition)
-                    for rep in reps], ignore_index=True)
-    df.insert(0, "repetition", df.pop("repetition"))
+    first = reps[0][modes[0]]
+    designs, inputs, per, asr = first.designs, first.inputs, first.per, first.asr
+    tables = {m: _repetitions_table([rep[m] for rep in reps]) for m in modes}
+    df = tables["oracle"] if modes == ["oracle"] else steering_table(tables)
+    doa = None
+    if "estimated" in modes:
+        doa = pd.concat([rep["estimated"].doa for rep in reps], ignore_index=True)
+        doa.insert(0, "repetition", doa.pop("repetition"))
     curves = design_curves(designs, per.designs)
     timings["total_s"] = time.perf_counter() - t_start
     info = _run_info(setup, inputs, len(designs) + len(per.designs), per, asr, quick)
     if asr is not None:            # distinct utterances: new ones in every repetition
         info["asr_utterances_per_signal"] = {
-            k: sum(len(rep.asr.utterances[k]) for rep in reps) for k in asr.utterances}
+            k: sum(len(rep[modes[0]].asr.utterances[k]) for rep in reps)
+            for k in asr.utterances}
     result = StudyResult(scenes=df, designs=designs, design_curves=curves, plan=plan,
-                         timings=timings, info=info, scene_designs=per.designs)
+                         timings=timings, info=info, scene_designs=per.designs, doa=doa)
     if out_dir is not None:
         result.audio = listening_audio(plan.scenes, plan.methods, inputs, per.methods)
         t0 = time.perf_counter()
-        result.files = write_report(result, out_dir)
+        result.files = write_report(result, out_dir) if modes == ["oracle"] else \
+            write_steering_report(result, out_dir)
         timings["report_s"] = time.perf_counter() - t0
         timings["total_s"] = time.perf_counter() - t_start
     return result
