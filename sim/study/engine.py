@@ -239,7 +239,7 @@ def _repetition(setup: StudySetup, r: int, executor, oracle: dict | None, timing
             mplan = steered_plan(plan, looks)
             designs = _timed(timings, "designs_s", fixed_designs, setup, mplan)
             out[mode] = _scored(setup, mplan, rirs, dry, designs, executor, timings, bar,
-                                doa.assign(repetition=r))
+                                None if doa is None else doa.assign(repetition=r))
         else:
             out[mode] = _scored(setup, plan, rirs, dry, oracle, executor, timings, bar)
     return out
@@ -422,7 +422,7 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     tables = {m: _repetitions_table([rep[m] for rep in reps]) for m in modes}
     df = tables["oracle"] if modes == ["oracle"] else steering_table(tables)
     doa = None
-    if "estimated" in modes:
+    if "estimated" in modes and reps[0]["estimated"].doa is not None:
         doa = pd.concat([rep["estimated"].doa for rep in reps], ignore_index=True)
         doa.insert(0, "repetition", doa.pop("repetition"))
     curves = design_curves(designs, per.designs)
