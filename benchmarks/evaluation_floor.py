@@ -17,9 +17,10 @@ same number of worker processes (forked, one BLAS thread each):
   float64 sums (:class:`sim.metrics.SiSdrReference`), tasks dispatched heaviest first.
 
 It prints both times, the ratio engine / floor, and the agreement of the floor's
-scores with the engine's on every row (max and median absolute difference, dB).
-While the engine computes in float64, that agreement is the float32 error of the fast
-path on the study's own data. Runs alternate (engine, floor, engine, floor ...).
+scores with the engine's on every row (max and median absolute difference, dB). The
+engine renders in float64 (each dry signal's spectra once) and analyses fwSegSNR in
+float32 (:data:`sim.evaluate.scenes.ANALYSIS_DTYPE`); ``--reference-csv`` compares its
+scores with a float64 run's ``results.csv`` (the error of that choice). Runs alternate (engine, floor, engine, floor ...).
 Only the fixed-design studies are supported (no per-scene designs, self-noise,
 PESQ/STOI/ASR): the floor refuses other scenarios.
 """
@@ -44,17 +45,11 @@ from sim.head.base import frontmost_mic  # noqa: E402
 from sim.metrics import FwSegSnrReference, SiSdrReference  # noqa: E402
 from sim.scenario import load_scenario  # noqa: E402
 from sim.scene import build_head, build_room  # noqa: E402
-from sim.study import (  # noqa: E402
-    apply_mismatch,
-    column,
-    design_beamformers,
-    direction_key,
-    dry_signals,
-    room_description,
-    run_study,
-    source_rirs,
-)
-from sim.evaluate.plan import run_plan  # noqa: E402
+from sim.evaluate.designs import design_beamformers  # noqa: E402
+from sim.evaluate.keys import direction_key, room_description  # noqa: E402
+from sim.evaluate.plan import column, dry_signals, run_plan  # noqa: E402
+from sim.evaluate.rirs import apply_mismatch, source_rirs  # noqa: E402
+from sim.study import run_study  # noqa: E402
 from sim.study.scoring import DrySpectrum, effective_response  # noqa: E402
 
 F32 = np.float32

@@ -38,6 +38,7 @@ from sim.evaluate.executor import Executor  # noqa: E402
 from sim.evaluate.pipeline import eval_inputs, per_scene_stage  # noqa: E402
 from sim.evaluate.plan import dry_signals  # noqa: E402
 from sim.evaluate.scenes import (  # noqa: E402
+    ANALYSIS_DTYPE,
     Channel,
     channel_response,
     evaluate,
@@ -81,12 +82,12 @@ def costs(plan, inputs, rounds: int) -> None:
     s = plan.scenes[0]
     key = next(k for k in inputs.firs)
     ch = Channel(key[1], key)
-    dry = inputs.dry[s.target]
+    dry = inputs.spectra[s.target]          # as the engine renders: spectra once
     y = render(dry, channel_response(inputs, ch, s.target_position), inputs.n)
     t_render = _best(lambda: render(dry, channel_response(inputs, ch, s.target_position),
                                     inputs.n), rounds)
-    t_ref = _best(lambda: MetricScorer(y, plan.fs, plan.metrics), rounds)
-    scorer = MetricScorer(y, plan.fs, plan.metrics)
+    t_ref = _best(lambda: MetricScorer(y, plan.fs, plan.metrics, dtype=ANALYSIS_DTYPE), rounds)
+    scorer = MetricScorer(y, plan.fs, plan.metrics, dtype=ANALYSIS_DTYPE)
     z = y + inputs.mic_renders[s.interferers[0]]
     t_score = _best(lambda: scorer.score(z), rounds)
     print(f"render {1e3 * t_render:.1f} ms, reference analysis {1e3 * t_ref:.1f} ms, score "

@@ -19,6 +19,7 @@ import pytest
 
 from sim.cache import Cache
 from sim.evaluate.designs import design_cached
+from sim.evaluate.scenes import Channel, EvalInputs, SceneSources, Unit, dry_spectra, score_unit
 from sim.head.base import frontmost_mic
 from sim.metrics import fwsegsnr, si_sdr
 from sim.scenario import load_scenario
@@ -26,7 +27,6 @@ from sim.scene import build_head, build_room, simulate_scene
 from sim.study import (
     TargetScorer,
     effective_response,
-    evaluate_scene,
     naive_output,
     render,
     run_study,
@@ -62,7 +62,10 @@ MARGIN_2D_OVER_INPUT_DB = 2.5
 #: rounding of the 2-D design's Gram matrix (tools/compare_kernels.py,
 #: docs/measurements.md). .ci/run checks this table under a second kernel. Any real
 #: change of a stage (speech material or levels, RIRs, head model, design, FIR, metric)
-#: moves at least one of the 238 numbers by far more.
+#: moves at least one of the 238 numbers by far more. The file holds the engine's
+#: float32 fwSegSNR analysis (sim.evaluate.scenes.ANALYSIS_DTYPE); it was checked
+#: against the previous file, made by the float64 analysis: every number within
+#: 9.9e-5 dB (the float32 error; docs/measurements.md).
 GOLDEN_ATOL_DB = 5e-5
 
 
@@ -109,8 +112,9 @@ def test_linear_path_equals_naive_12_channel_path(small_setup):
         assert np.max(np.abs(fast - mics[name][m0])) <= 1e-9 * np.max(np.abs(mics[name][m0]))
 
 
-def test_evaluate_scene_matches_mix_and_metrics(small_setup):
-    """evaluate_scene == fwSegSNR / SI-SDR of sim.mix's mixture (independent path)."""
+def test_score_unit_matches_mix_and_metrics(small_setup):
+    """score_unit (dry spectra, float32 fwSegSNR analysis) == fwSegSNR / SI-SDR of
+    sim.mix's mixture (independent path: 12 images, float64 metrics)."""
     sc, head, room, scene, design = small_setup
     rirs = {s.name: room.rir(s.position_m) for s in scene.sources}
     m = simulate_scene(sc, scene, duration_s=2.0, rirs=rirs)
@@ -122,17 +126,25 @@ def test_evaluate_scene_matches_mix_and_metrics(small_setup):
         x = speech_signal(s.speech, sc.fs, 2.0, seed=speech_seed(sc, s.name))
         dry[s.name] = x / np.sqrt(np.mean(x ** 2))      # mix(): unit mean power, 0 dB
     n = len(dry["target"])
-    got = evaluate_scene(head, None, {"rlsfi_2d": design}, scene.positions, dry, sc.fs,
-                         rirs=rirs)
     m0 = frontmost_mic(head)
+    firs = {("look", "rlsfi_2d"): design.fir}
+    inputs = EvalInputs(rirs=rirs, firs=firs, dry=dry, n=n, fs=sc.fs,
+                        metrics=("fwsegsnr", "si_sdr"), ref_mic=m0, n_mics=head.n_mics,
+                        seed=0, spectra=dry_spectra(dry, rirs, firs))
+    others = tuple((s.name, s.name) for s in scene.sources if s.name != "target")
+    got = {}
+    for ch in (Channel("input"), Channel("rlsfi_2d", ("look", "rlsfi_2d"))):
+        unit = Unit(ch, "target", "target", (SceneSources(0, others),))
+        got.update(score_unit(inputs, unit)[0].values)
     ref_in = m.images["target"][m0][:n]
     mix_in = m.mixture[m0][:n]
-    assert got["input_db"] == pytest.approx(fwsegsnr(ref_in, mix_in, sc.fs), abs=1e-9)
+    # fwSegSNR: float32 analysis, measured within 3e-5 dB here; SI-SDR: float64 sums
+    assert got["input_db"] == pytest.approx(fwsegsnr(ref_in, mix_in, sc.fs), abs=1e-4)
     assert got["input_si_sdr_db"] == pytest.approx(si_sdr(ref_in, mix_in), abs=1e-8)
     # beamformer output of the 12-channel mixture, the naive way
     y_t = sum(np.convolve(m.images["target"][k][:n], design.fir[k])[:n] for k in range(12))
     y = sum(np.convolve(m.mixture[k][:n], design.fir[k])[:n] for k in range(12))
-    assert got["rlsfi_2d_db"] == pytest.approx(fwsegsnr(y_t, y, sc.fs), abs=1e-8)
+    assert got["rlsfi_2d_db"] == pytest.approx(fwsegsnr(y_t, y, sc.fs), abs=1e-4)
     assert got["rlsfi_2d_si_sdr_db"] == pytest.approx(si_sdr(y_t, y), abs=1e-7)
 
 

@@ -7,11 +7,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from sim.blas import blas_threads
 from sim.evaluate.designs import TransferMemo
 from sim.evaluate.plan import StudyPlan
 from sim.evaluate.scene_designs import design_scenes, scene_methods, scene_noise_stds
 from sim.evaluate.scenes import (
     EvalInputs,
+    dry_spectra,
     evaluate,
     firs_of,
     mic_renders,
@@ -40,21 +42,25 @@ def per_scene_stage(head, plan: StudyPlan, rirs: Mapping, dry: Mapping,
     its self-noise levels (:mod:`sim.evaluate.scene_designs`)."""
     n = len(next(iter(dry.values())))
     methods = scene_methods(plan.methods, plan.method_params)
-    noise_stds = scene_noise_stds(plan, dry, rirs, n)
-    designs = design_scenes(head, plan, methods, rirs, dry, n, memo, noise_stds)
+    with blas_threads():        # per-scene covariances and solves: see sim.blas
+        noise_stds = scene_noise_stds(plan, dry, rirs, n)
+        designs = design_scenes(head, plan, methods, rirs, dry, n, memo, noise_stds)
     return PerScene(methods, designs, noise_stds)
 
 
 def eval_inputs(head, plan: StudyPlan, rirs: Mapping, dry: Mapping, firs: Mapping,
                 per_scene: PerScene, executor=None) -> EvalInputs:
     """The units' shared inputs; ``firs``: ``{(look key, method): (N, L)}`` of the fixed
-    designs. The renders at the reference microphone are made here, once each (on
+    designs. The dry signals' spectra (:func:`sim.evaluate.scenes.dry_spectra`) and the
+    renders at the reference microphone are made here, once each (the renders on
     ``executor`` if given)."""
     n = len(next(iter(dry.values())))
-    inputs = EvalInputs(rirs=dict(rirs), firs={**firs, **firs_of(per_scene.designs)},
-                        dry=dict(dry), n=n, fs=int(plan.fs), metrics=tuple(plan.metrics),
-                        ref_mic=frontmost_mic(head), n_mics=head.n_mics, seed=int(plan.seed),
-                        noise_stds=per_scene.noise_stds)
+    all_firs = {**firs, **firs_of(per_scene.designs)}
+    inputs = EvalInputs(rirs=dict(rirs), firs=all_firs, dry=dict(dry), n=n, fs=int(plan.fs),
+                        metrics=tuple(plan.metrics), ref_mic=frontmost_mic(head),
+                        n_mics=head.n_mics, seed=int(plan.seed),
+                        noise_stds=per_scene.noise_stds,
+                        spectra=dry_spectra(dry, rirs, all_firs))
     inputs.mic_renders = mic_renders(inputs, scene_sources(plan.scenes), executor)
     return inputs
 

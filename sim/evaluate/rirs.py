@@ -17,6 +17,7 @@ import numpy as np
 from sim.cache import Cache
 from sim.mix import apply_mic_gains, mismatch_gains
 from sim.evaluate.keys import position_key, rir_key
+from sim.blas import blas_threads
 from sim.radiation.spec import make_directivity
 from sim.scenario import derive_seed
 
@@ -52,7 +53,9 @@ def source_rirs(room, positions: Iterable, *, cache: Cache | None = None,
                 continue
         todo.append((k, params))
     if todo:
-        with warnings.catch_warnings(record=True) as caught:
+        # blas_threads: the diffuse tail's matrix square roots stall beside a neighbour's
+        # multi-threaded BLAS as the designs do (sim.blas)
+        with warnings.catch_warnings(record=True) as caught, blas_threads():
             warnings.simplefilter("always")
             rirs = _compute_rirs(room, [k for k, _ in todo], directivity, facing)
         if caught:                  # e.g. SofaHead coverage warnings: one summary line

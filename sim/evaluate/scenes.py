@@ -34,17 +34,23 @@ from sim.evaluate.scene_designs import scene_noise
 from sim.evaluate.scorer import MetricScorer
 from sim.selfnoise import noise_output
 from sim.study.asr import image_signal, score_columns
-from sim.study.scoring import effective_response, render
+from sim.study.scoring import DrySpectrum, effective_response, render
 
-__all__ = ["Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit", "channel_response",
-           "evaluate", "firs_of", "lpt_makespan", "mic_render", "mic_renders", "plan_units",
-           "scene_sources", "score_unit"]
+__all__ = ["ANALYSIS_DTYPE", "Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit",
+           "channel_response", "dry_spectra", "evaluate", "firs_of", "lpt_makespan",
+           "mic_render", "mic_renders", "plan_units", "scene_sources", "score_unit"]
 
 #: Pieces a target group may be split into (:func:`plan_units`).
 SPLITS = (1, 2, 3, 4, 6, 12)
 #: Relative costs of a unit's parts (one render, the target's reference analysis, one
 #: score), measured with ``benchmarks/evaluation_units.py --costs``.
 RENDER_COST, REFERENCE_COST, SCORE_COST = 1.0, 0.7, 0.85
+#: Precision of the fwSegSNR analysis. float32 frame by frame keeps each frame's
+#: relative precision (a float64 sample cast to float32 keeps 7 digits however quiet
+#: its frame); the renders stay float64, since a float32 block FFT spreads an error of
+#: ~1e-7 of the *block's* peak over every sample and moved quiet frames of the quick
+#: study by up to 1e-2 dB (docs/measurements.md).
+ANALYSIS_DTYPE = np.float32
 
 
 @dataclass(frozen=True)
@@ -99,6 +105,10 @@ class EvalInputs:
         ``{fir key: (N, L)}``: ``(look key, method)`` and ``(scene index, method)``.
     dry : dict
         ``{source name: (n,)}`` levelled dry signals.
+    spectra : dict
+        ``{source name: DrySpectrum}`` of the dry signals (:func:`dry_spectra`): each
+        signal's block spectra once for every render of the run; a source without
+        one is rendered from ``dry`` (:func:`sim.study.scoring.render`).
     n, fs : int
         Signal length (samples) and sampling rate (Hz).
     metrics : tuple of str
@@ -129,6 +139,15 @@ class EvalInputs:
     noise_tag: str = "self_noise"
     asr_utterances: dict | None = None
     mic_renders: dict = field(default_factory=dict)
+    spectra: dict = field(default_factory=dict)
+
+
+def dry_spectra(dry: Mapping, rirs: Mapping, firs: Mapping) -> dict:
+    """``{source name: DrySpectrum}`` (float64) of ``dry`` for responses up to the
+    longest RIR + longest FIR - 1 samples (the effective responses)."""
+    longest = (max(r.shape[-1] for r in rirs.values())
+               + max((f.shape[-1] for f in firs.values()), default=1) - 1)
+    return {k: DrySpectrum(x, longest, dtype=np.float64) for k, x in dry.items()}
 
 
 @dataclass
@@ -151,13 +170,13 @@ def channel_response(inputs: EvalInputs, channel: Channel, position: tuple) -> n
 def _source_render(inputs: EvalInputs, channel: Channel, name: str, position: tuple):
     if channel.fir is None and (name, position) in inputs.mic_renders:
         return inputs.mic_renders[(name, position)]
-    return render(inputs.dry[name], channel_response(inputs, channel, position), inputs.n)
+    return render(inputs.spectra.get(name, inputs.dry[name]),
+                  channel_response(inputs, channel, position), inputs.n)
 
 
 def mic_render(inputs: EvalInputs, source: tuple) -> np.ndarray:
     """The render of ``source = (name, position key)`` at the reference microphone."""
-    return render(inputs.dry[source[0]],
-                  channel_response(inputs, Channel("input"), source[1]), inputs.n)
+    return _source_render(inputs, Channel("input"), *source)
 
 
 def mic_renders(inputs: EvalInputs, sources: Iterable[tuple], executor=None) -> dict:
@@ -191,7 +210,7 @@ def score_unit(inputs: EvalInputs, unit: Unit) -> list[SceneScores]:
     """Score every scene of ``unit`` (see the module docstring)."""
     ch = unit.channel
     y_t = _source_render(inputs, ch, unit.target, unit.target_position)
-    scorer = MetricScorer(y_t, inputs.fs, inputs.metrics)
+    scorer = MetricScorer(y_t, inputs.fs, inputs.metrics, dtype=ANALYSIS_DTYPE)
     asr = None
     if "asr" in inputs.metrics:          # the target alone through this channel: a ceiling
         utts = inputs.asr_utterances[unit.target]
@@ -200,7 +219,7 @@ def score_unit(inputs: EvalInputs, unit: Unit) -> list[SceneScores]:
                             asr_score(y_t, inputs.fs, utts, delay=delay))
     out = []
     for scene in unit.scenes:
-        y = y_t.copy()
+        y = y_t.copy()                  # y_t is the reference of every scene: kept
         for name, position in scene.interferers:
             y += _source_render(inputs, ch, name, position)
         v = _self_noise(inputs, scene.index, ch)

@@ -20,15 +20,18 @@ __all__ = ["MetricScorer"]
 
 class MetricScorer:
     """``score(processed) -> {metric: value}`` for the metrics asked for (``asr`` is
-    scored apart, :mod:`sim.study.asr`)."""
+    scored apart, :mod:`sim.study.asr`); ``dtype`` is the precision of the fwSegSNR
+    analysis (:class:`sim.study.scoring.TargetScorer`)."""
 
-    def __init__(self, reference: np.ndarray, fs: float, metrics: Sequence[str]):
+    def __init__(self, reference: np.ndarray, fs: float, metrics: Sequence[str], *,
+                 dtype=np.float64):
         metrics = [m for m in metrics if m != "asr"]
         unknown = [m for m in metrics if m not in METRICS]
         if unknown:
             raise ValueError(f"unknown metrics {unknown}; registered: {sorted(METRICS)}")
         self.reference, self.fs, self.metrics = reference, float(fs), tuple(metrics)
-        self._native = TargetScorer(reference, fs, [m for m in metrics if m in KNOWN_METRICS])
+        self._native = TargetScorer(reference, fs, [m for m in metrics if m in KNOWN_METRICS],
+                                    dtype=dtype)
         self._others = [METRICS[m] for m in metrics if m not in KNOWN_METRICS]
 
     def score(self, processed: np.ndarray) -> dict[str, float]:

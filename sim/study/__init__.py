@@ -17,7 +17,7 @@ _HOMES = {
     "StudyResult": "sim.study.engine", "run_study": "sim.study.engine",
     "write_report": "sim.study.report",
     "TargetScorer": "sim.study.scoring", "effective_response": "sim.study.scoring",
-    "evaluate_scene": "sim.study.scoring", "naive_output": "sim.study.scoring",
+    "naive_output": "sim.study.scoring",
     "render": "sim.study.scoring",
     "LABELS": "sim.study.tables", "METHOD_COLOURS": "sim.study.tables",
     "PAPER": "sim.study.tables", "PAPER_DI": "sim.study.tables",

@@ -16,20 +16,17 @@ by sample (the beamformer's modelling delay, ``L/2``, is common to both).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 import numpy as np
 import scipy.fft
 from scipy.fft import next_fast_len
 from scipy.signal import oaconvolve
 
-from sim.head.base import frontmost_mic
 from sim.metrics import FwSegSnrReference, SiSdrReference, pesq_wb, stoi
 from sim.metrics.signals import as_signal
-from sim.evaluate.plan import DEFAULT_METRICS, KNOWN_METRICS, column
+from sim.evaluate.plan import DEFAULT_METRICS, KNOWN_METRICS
 
-__all__ = ["DrySpectrum", "effective_response", "render", "naive_output", "TargetScorer",
-           "evaluate_scene"]
+__all__ = ["DrySpectrum", "effective_response", "render", "naive_output", "TargetScorer"]
 
 
 #: The precisions of the fast path (float64 is the exact path, float32 the fast one).
@@ -251,73 +248,3 @@ class TargetScorer:
             elif m == "stoi":
                 out[m] = stoi(self.reference, y, self.fs)
         return out
-
-
-# =====================================================================================
-# beamformer designs
-
-
-def evaluate_scene(head, room, designs: Mapping[str, Any], sources: Mapping[str, Any],
-                   dry: Mapping[str, np.ndarray], fs: float,
-                   metrics: Sequence[str] = DEFAULT_METRICS, *, target: str = "target",
-                   rirs: Mapping[str, np.ndarray] | None = None, ref_mic: int | None = None,
-                   n_samples: int | None = None, dtype=np.float64) -> dict[str, float]:
-    """Metrics of one scene with any number of interferers at arbitrary positions.
-
-    Parameters
-    ----------
-    head : HeadModel
-    room : HeadRoom or None
-        Used for ``room.rir(position)`` of sources without an entry in ``rirs``.
-    designs : mapping
-        ``{channel: DesignResult | (N, L) FIR array}`` (a channel is a method name),
-        e.g. ``{"rlsfi_2d": d}``.
-    sources : mapping
-        ``{source_name: room position (3,)}``; ``target`` names the target source,
-        every other source is an interferer.
-    dry : mapping
-        ``{source_name: 1-D dry signal}`` (levels as they are to be mixed).
-    fs : float
-    metrics : sequence of {"fwsegsnr", "si_sdr", "pesq", "stoi"}
-    rirs : mapping, optional
-        Precomputed ``{source_name: (N, T)}``.
-    ref_mic : int, optional
-        Input microphone (default :func:`frontmost_mic`).
-    n_samples : int, optional
-        Signal length (default: the shortest dry signal).
-    dtype : {numpy.float64, numpy.float32}, optional
-        Precision of the renders and of the fwSegSNR analysis (float32: the fast path,
-        see :class:`TargetScorer`). Each dry signal's spectra are computed once
-        (:class:`DrySpectrum`) and reused for every channel.
-
-    Returns
-    -------
-    dict
-        ``{"input_db": ..., "input_si_sdr_db": ..., "<channel>_db": ..., ...}``.
-    """
-    if target not in sources:
-        raise ValueError(f"target source {target!r} is not among the sources {list(sources)}")
-    rirs = dict(rirs or {})
-    for name, pos in sources.items():
-        if name not in rirs:
-            rirs[name] = np.asarray(room.rir(np.asarray(pos, float)), float)
-    n = int(n_samples) if n_samples is not None else min(len(dry[s]) for s in sources)
-    m0 = frontmost_mic(head) if ref_mic is None else int(ref_mic)
-    channels = {"input": {s: rirs[s][m0] for s in sources}}
-    for cname, d in designs.items():
-        fir = d.fir if hasattr(d, "fir") else np.asarray(d)
-        channels[cname] = {s: effective_response(rirs[s], fir, dtype=dtype) for s in sources}
-    longest = max(len(r) for resp in channels.values() for r in resp.values())
-    spectra = {s: DrySpectrum(np.asarray(dry[s])[:n], longest, dtype=dtype) for s in sources}
-    out: dict[str, float] = {}
-    for cname, resp in channels.items():
-        y_t = spectra[target].render(resp[target], n)
-        y = y_t.copy()
-        for s in sources:
-            if s != target:
-                y += spectra[s].render(resp[s], n)
-        for m, v in TargetScorer(y_t, fs, metrics, dtype=dtype).score(y).items():
-            out[column(cname, m)] = v
-    return out
-
-
