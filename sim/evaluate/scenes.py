@@ -10,9 +10,11 @@ scene's sensor self-noise through the channel.
 
 One :class:`Unit` of work is one target through one channel for the scenes that share
 them: the target's render and its reference analysis once
-(:class:`sim.evaluate.scorer.MetricScorer`), then per scene the interferers' renders, the
-self-noise and the metrics. Only distinct renders are computed: the renders at the
-reference microphone do not depend on the target, so :func:`mic_renders` makes each
+(:class:`sim.evaluate.scorer.MetricScorer`, the fwSegSNR analysis in
+:data:`ANALYSIS_DTYPE`), then per scene the interferers' renders, the
+self-noise and the metrics. Every render starts from its dry signal's spectra, made
+once for the run (:func:`dry_spectra`). Only distinct renders are computed: the
+renders at the reference microphone do not depend on the target, so :func:`mic_renders` makes each
 once per (source, position) for the whole run, where the target groups would redo
 them. :func:`plan_units` orders the units by their cost, heaviest first, and splits
 the groups into smaller units where that shortens the run, so that the workers stay
