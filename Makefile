@@ -19,7 +19,7 @@ LOCK_PLATFORM ?= x86_64-unknown-linux-gnu
 LOCKENV ?= /tmp/headroom-lockenv
 UV_VERSION := 0.13.15
 
-.PHONY: run test quick venv clean lock
+.PHONY: run test quick venv clean lock reports
 
 $(STAMP): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,52 @@ venv: $(STAMP)
 
 run: $(STAMP)
 	$(PY) -m sim.run scenarios/two_speaker.yaml --out reports
+
+# `make reports` regenerates every committed report under reports/ (hours on 2 cores;
+# each part is its own target, e.g. `make reports-heads`). The lab sensitivity batch
+# calibrates to the full study's reports/results.csv, so it runs after `make run`.
+QUICK_RUNS := two_speaker two_speaker_cardioid two_speaker_lab two_speaker_anechoic
+REPORTS := reports-head reports-design reports-baselines reports-polynomial reports-asr \
+	reports-motion reports-robustness reports-variants reports-sensitivity reports-heads
+.PHONY: $(REPORTS)
+
+reports: run $(REPORTS)
+
+reports-head: $(STAMP)
+	$(PY) -m sim.head --out reports/head
+
+reports-design: $(STAMP)
+	$(PY) -m beamforming.design --method rlsfi_1d rlsfi_2d --look 90 90 --out reports/design
+
+reports-baselines: $(STAMP)
+	$(PY) -m sim.run scenarios/baselines.yaml --quick --out reports/baselines
+
+reports-polynomial: $(STAMP)
+	$(PY) -m sim.run scenarios/polynomial.yaml --quick --out reports/polynomial
+
+reports-asr: $(STAMP)
+	$(PY) -m sim.run scenarios/two_speaker_asr.yaml --quick --out reports/asr
+
+reports-motion: $(STAMP)
+	$(PY) -m sim.run scenarios/nodding_head.yaml --quick --out reports/motion/nodding_head
+	$(PY) -m sim.run scenarios/turning_head.yaml --quick --out reports/motion/turning_head
+	$(PY) -m sim.run scenarios/walking_interferer.yaml --quick \
+		--out reports/motion/walking_interferer
+
+reports-robustness: $(STAMP)
+	$(PY) -m sim.robustness scenarios/robustness.yaml --quick --out reports/robustness
+
+# lab_variants.md reads the quick runs in out/<name>-quick/
+reports-variants: $(STAMP)
+	for s in $(QUICK_RUNS); do $(PY) -m sim.run scenarios/$$s.yaml --quick || exit 1; done
+	$(PY) -m sim.study.variants --quick --out reports/lab_variants.md
+
+reports-sensitivity: $(STAMP) run
+	$(PY) -m sim.batch.sensitivity --report reports --full reports/results.csv
+
+# the EARS head against the old nao_like head, beside the study (full runs)
+reports-heads: $(STAMP)
+	$(PY) -m sim.study.heads --out reports
 
 quick: $(STAMP)
 	$(PY) -m sim.run scenarios/two_speaker.yaml --out out/quick --quick

@@ -47,10 +47,15 @@ FWSEGSNR_COLUMNS = [
 ]
 
 #: Margins by which the 2-D output must beat the 1-D output and the input at every
-#: (theta_int, target azimuth) of the quick run. Measured (15 s of speech, rigid-sphere
-#: head, designs from its 1.1 m transfer functions): smallest 2-D - 1-D margin
-#: +1.67 dB, smallest 2-D - input margin +3.48 dB; the thresholds leave ~0.7 dB / 1 dB.
-MARGIN_2D_OVER_1D_DB = 1.0
+#: (theta_int, target azimuth) of the quick run. Measured (15 s of speech, the EARS
+#: rigid-sphere head, designs from its 1.1 m transfer functions): smallest 2-D - 1-D
+#: margin +0.93 dB (theta_int 90, target 90; the old nao_like head: +1.67 dB), smallest
+#: 2-D - input margin +2.94 dB (nao_like +3.48 dB). The EARS 2-D design rejects the
+#: in-plane interferers' direct sound less than nao_like's (band mean -5.4 against
+#: -7.3 dB re the look; ring DI 8.1 against 9.3 dB, the 1-D design's 10.0 dB): at head
+#: height its lead over the 1-D design is the reverberation only (docs/measurements.md,
+#: section of branch reports). The thresholds leave ~0.25 dB / 0.45 dB.
+MARGIN_2D_OVER_1D_DB = 0.7
 MARGIN_2D_OVER_INPUT_DB = 2.5
 
 #: Golden tolerance, dB (absolute, every column; the file keeps 6 decimals). The chain
@@ -175,7 +180,7 @@ def test_quick_run_scene_table(quick):
     assert df[["input_db", "rlsfi_1d_db", "rlsfi_2d_db"]].stack().between(-10, 35).all()
     assert df.input_si_sdr_db.abs().max() < 6
     assert res.info["n_designs"] == 14 and res.info["n_positions"] == 19
-    assert res.info["ref_mic"] == 0
+    assert res.info["ref_mic"] == 1      # the EARS head's frontmost: LOCATA's mic 2
 
 
 def test_fwsegsnr_csv_columns_exact(quick):
@@ -215,6 +220,7 @@ def test_run_info_is_deterministic_and_g_is_not_cached(quick, tmp_path):
 def _golden_cross_checks(g: pd.DataFrame) -> None:
     """The relations of :func:`test_golden_table`'s docstring, on the table ``g``."""
     assert (g.rlsfi_2d_db - g.rlsfi_1d_db).min() > MARGIN_2D_OVER_1D_DB
+    assert (g.rlsfi_2d_db - g.input_db).min() > MARGIN_2D_OVER_INPUT_DB
     assert (g.rlsfi_1d_db - g.input_db).min() > 0.3
     a = g[np.isclose(g.theta_int_deg, 90.0)].set_index("target_azimuth_deg")
     b = g[np.isclose(g.theta_int_deg, 73.3)].set_index("target_azimuth_deg")
@@ -239,18 +245,21 @@ def test_golden_table(quick):
     * the linear shortcut equals the naive 12-channel computation and the mixture of
       ``sim.mix`` (the two tests above), so the numbers are those of the plain
       definition of the experiment;
-    * the study's relations hold: 2-D beats 1-D by more than 1 dB and 1-D beats the
-      input by more than 0.3 dB at every row (measured smallest margins +1.67 dB and
-      +0.47 dB); raising the interferer to theta_int = 73.3 deg shrinks the 1-D gain
-      (by 0.74 dB on average, asserted > 0.5 dB) while the 2-D gain hardly moves
-      (+0.14 dB, asserted within +-0.2 dB);
+    * the study's relations hold: 2-D beats 1-D by more than 0.7 dB and 1-D beats the
+      input by more than 0.3 dB at every row (measured smallest margins +0.93 dB and
+      +0.75 dB); raising the interferer to theta_int = 73.3 deg shrinks the 1-D gain
+      (by 0.82 dB on average, asserted > 0.5 dB) while the 2-D gain hardly moves
+      (+0.16 dB, asserted within +-0.2 dB);
     * physical bounds: every value within fwSegSNR's [-10, 35] dB; the input SI-SDR
-      within +-3 dB of 0 dB (measured 2.54 dB at most), as for equal-power sources at
+      within +-3 dB of 0 dB (measured 2.65 dB at most), as for equal-power sources at
       1.0 m and 1.0/1.044 m seen through head shadowing; the input fwSegSNR (measured
-      6.64..7.75 dB) within the range the study reports at its input (5.0..8.1 dB); the
-      spread over interferer azimuths small at the input (std <= 0.32 dB, asserted
-      < 0.5 dB) and larger for the 2-D output (1.72..2.62 dB), whose rejection depends
+      6.81..7.57 dB) within the range the study reports at its input (5.0..8.1 dB); the
+      spread over interferer azimuths small at the input (std <= 0.31 dB, asserted
+      < 0.5 dB) and larger for the 2-D output (1.77..2.31 dB), whose rejection depends
       on where the interferer falls in the sidelobes.
+
+    The values are those of the default head (the EARS array, ``layout: ears``); the
+    old ``nao_like`` head's figures are in docs/measurements.md.
 
     These cross-checks are asserted on the run itself (before the file is compared or,
     with ``HEADROOM_UPDATE_GOLDEN=1``, written), so the file cannot be regenerated into

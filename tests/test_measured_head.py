@@ -29,7 +29,7 @@ from sim.scene import build_head
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "scenarios" / "two_speaker.yaml"
-EARS_SCENARIO = ROOT / "scenarios" / "two_speaker_ears.yaml"
+NAO_SCENARIO = ROOT / "scenarios" / "two_speaker_nao_like.yaml"
 needs_ears = pytest.mark.skipif(
     not EARS_POSITIONS.is_file(),
     reason=f"needs {EARS_POSITIONS} (../shared/data beside the repository), not present")
@@ -159,11 +159,14 @@ def test_ears_head_matches_the_file():
 
 
 @needs_ears
-def test_ears_scenario_builds_the_ears_head():
-    sc = load_scenario(EARS_SCENARIO)
-    head = build_head(sc)
+def test_shipped_scenario_builds_the_ears_head():
+    """two_speaker.yaml (the study) is on the EARS head; two_speaker_nao_like.yaml on the
+    old invented one."""
+    head = build_head(load_scenario(SHIPPED))
     np.testing.assert_array_equal(head.mic_positions_m, layout_head("ears").mic_positions_m)
     assert "ears" in head.describe()
+    old = build_head(load_scenario(NAO_SCENARIO))
+    np.testing.assert_array_equal(old.mic_positions_m, nao_like_head().mic_positions_m)
 
 
 # --------------------------------------------------------------- off-surface series
@@ -242,12 +245,12 @@ def _every_head(tmp_path):
     sofa = tmp_path / "h.sofa"
     write_sofa(RigidSphereHead(mic_directions=Directions.from_degrees([0, 180], [90, 90])),
                sofa, sphere_grid(30.0), 16000)
-    heads = [default_head(), nao_like_head(), FreeFieldArray(default_head().mic_positions),
+    heads = [nao_like_head(), FreeFieldArray(nao_like_head().mic_positions),
              SofaHead(sofa), measured_head(_write_csv(tmp_path / "p.csv", _synthetic(n=6))),
              measured_head(tmp_path / "p.csv", placement="exact"),
              make_head("freefield", positions_file=tmp_path / "p.csv")]
     if EARS_POSITIONS.is_file():
-        heads.append(layout_head("ears"))
+        heads += [default_head(), layout_head("ears")]
     return heads
 
 
@@ -261,13 +264,16 @@ def test_every_head_has_positions_and_describe(tmp_path):
 
 
 def test_nao_like_is_the_old_default():
+    """The old default stays available under its name, unchanged (its first microphone
+    straight ahead at theta 85 deg on 87.5 mm, as in sim.head.sphere.DEFAULT_MIC_DEG)."""
     old, new = nao_like_head(), layout_head("nao_like")
-    np.testing.assert_array_equal(old.mic_positions_m, default_head().mic_positions_m)
     np.testing.assert_array_equal(new.mic_positions_m, old.mic_positions_m)
-    assert repr(old) == repr(default_head())   # reports store repr(head): unchanged
-    assert old.radius == 0.0875 and old.source_distance == 1.1
+    np.testing.assert_allclose(old.mic_positions_m[0], 0.0875 * np.array(
+        [0.0, np.sin(np.radians(85)), np.cos(np.radians(85))]), atol=1e-15)
+    assert old.radius == 0.0875 and old.source_distance == 1.1 and frontmost_mic(old) == 0
 
 
+@needs_ears
 def test_head_from_spec(tmp_path):
     p = _write_csv(tmp_path / "p.csv", _synthetic(n=6))
     assert head_from_spec("default").describe() == default_head().describe()
@@ -282,7 +288,7 @@ def test_head_from_spec(tmp_path):
 # ------------------------------------------------------------------- scenario option
 def _scenario(tmp_path, **head) -> Path:
     d = yaml.safe_load(SHIPPED.read_text())
-    d["head"].pop("radius_m")
+    d["head"].pop("layout")
     d["head"].update(head)
     p = tmp_path / "sc" / "s.yaml"
     p.parent.mkdir(exist_ok=True)
@@ -306,7 +312,7 @@ def test_scenario_positions_file_relative_to_the_scenario(tmp_path):
     assert isinstance(build_head(sc), FreeFieldArray)
     sc = load_scenario(_scenario(tmp_path, layout="nao_like", radius_m=0.0875))
     np.testing.assert_array_equal(build_head(sc).mic_positions_m,
-                                  default_head().mic_positions_m)
+                                  nao_like_head().mic_positions_m)
 
 
 @pytest.mark.parametrize("setup, head, match", [
@@ -349,11 +355,9 @@ def test_fibonacci_positions_give_a_working_head(tmp_path):
 
 
 @needs_ears
-def test_the_default_switch_is_one_constant(monkeypatch):
-    """The lead's switch to the study's array: DEFAULT_LAYOUT = "ears" in sim.head.sphere."""
-    import sim.head.sphere as sphere
-
-    monkeypatch.setattr(sphere, "DEFAULT_LAYOUT", "ears")
+def test_the_default_head_is_the_study_array():
+    """DEFAULT_LAYOUT = "ears": the default head is the EARS sphere, reference mic index 1
+    (LOCATA's mic 2)."""
     head = default_head()
     np.testing.assert_array_equal(head.mic_positions_m, layout_head("ears").mic_positions_m)
     assert frontmost_mic(head) == 1 and head.source_distance == 1.1
@@ -372,3 +376,17 @@ def test_scenario_dump_and_reload_builds_the_same_head(tmp_path):
         again = build_head(parse_scenario(sc.model_dump(mode="json")))
         assert again.radius == head.radius
         np.testing.assert_array_equal(again.mic_positions_m, head.mic_positions_m)
+
+
+def test_default_head_without_the_positions_file_is_one_line(monkeypatch, tmp_path):
+    """Where ../shared/data is absent the default head fails with one line naming the file
+    (and the way out), not a traceback from pandas."""
+    import sim.head.factory as factory
+
+    missing = tmp_path / "arrays" / "locata_benchmark2.csv"
+    monkeypatch.setitem(factory.HEAD_LAYOUTS, "ears", missing)
+    with pytest.raises(ValueError) as err:
+        default_head()
+    msg = str(err.value)
+    assert "\n" not in msg and str(missing) in msg and "not found" in msg
+    assert "nao_like" in msg

@@ -99,10 +99,11 @@ __all__ = [
     "static_limit",
 ]
 
-#: Head radius of the default head, m (average adult / NAO-sized head).
+#: Head radius of the invented heads (``nao_like``, ``mic_directions_deg``), m (average
+#: adult / NAO-sized head); a measured layout has its fitted radius.
 DEFAULT_RADIUS = 0.0875
 #: The named layout (:data:`sim.head.factory.HEAD_LAYOUTS`) of :func:`default_head`.
-DEFAULT_LAYOUT = "nao_like"
+DEFAULT_LAYOUT = "ears"
 #: Source distance of the study's measurements, m.
 DEFAULT_SOURCE_DISTANCE = 1.1
 #: Absolute bound on the neglected tail of the series (units of the centre pressure).
@@ -608,7 +609,17 @@ def nao_like_head(radius: float = DEFAULT_RADIUS,
 
 def default_head() -> RigidSphereHead:
     """The default head: the named layout :data:`DEFAULT_LAYOUT` of
-    :data:`sim.head.factory.HEAD_LAYOUTS` (``nao_like``: :func:`nao_like_head`)."""
+    :data:`sim.head.factory.HEAD_LAYOUTS` (``ears``: the study's array, a sphere fitted to
+    the EARS head's positions; its frontmost, reference microphone is index 1, LOCATA's
+    microphone 2). The old default is :func:`nao_like_head`.
+
+    Raises ValueError (one line naming the positions file) where the layout's file is
+    absent or unreadable."""
     from sim.head.factory import layout_head  # the factory builds on this module
 
-    return layout_head(DEFAULT_LAYOUT)
+    try:
+        return layout_head(DEFAULT_LAYOUT)
+    except ValueError as exc:
+        raise ValueError(f"the default head (layout {DEFAULT_LAYOUT}): "
+                         f"{str(exc).splitlines()[0]}; build nao_like_head() or give "
+                         f"head.layout: nao_like instead") from None

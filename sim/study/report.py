@@ -225,6 +225,9 @@ def _comparison_markdown(result, summary, ptab, cl, design) -> str:
              f"{info.get('n_positions')} distinct source positions. Reproduce with "
              f"`python -m sim.run {_rel(info.get('scenario_path'))}"
              f"{' --quick' if info.get('quick') else ''}`.", "",
+             "The same study on the old invented head (`nao_like`) beside this head and the "
+             "study: `head_comparison.md` (`python -m sim.study.heads`; in `reports/`, "
+             "`make reports-heads`).", "",
              "## Claims", "",
              "| claim | reproduced | evidence |", "| --- | :---: | --- |"]
     for c in cl:

@@ -1,12 +1,10 @@
-# The two-speaker study (Barfuss et al., HSCMA 2017) on the study's own array: the
-# 12-microphone EARS robot head, whose positions LOCATA publishes as its array
-# "benchmark2" (<repo>/../shared/data/arrays/locata_benchmark2.csv, read-only reference
-# data beside the repository). A rigid sphere is fitted to the positions (centre and
-# radius, least squares; sim.head.measured) and each microphone projected onto it, in
-# LOCATA's order; the reference (input) microphone is the frontmost, LOCATA's mic 2.
-# Everything else is two_speaker.yaml, so the two reports compare line by line.
-# Reference of every key: scenarios/README.md.
-name: two_speaker_ears
+# The two-speaker study (Barfuss et al., HSCMA 2017) on the old default head: the
+# invented 12-microphone layout nao_like (sim.head.sphere.nao_like_head) on a rigid
+# sphere of 87.5 mm, kept for comparison with the study's EARS array (the default,
+# scenarios/two_speaker.yaml; python -m sim.study.heads). Frontmost (reference)
+# microphone: index 0. Everything else is two_speaker.yaml, so the two reports compare
+# line by line. Reference of every key: scenarios/README.md.
+name: two_speaker_nao_like
 fs: 16000            # Hz, the study's sampling rate
 seed: 2017           # drives speech order, self-noise, mic mismatch and the diffuse tail
 
@@ -22,9 +20,9 @@ room:
   air_absorption: false
 
 head:
-  model: sphere      # rigid sphere fitted to the positions (radius 58.2 mm)
-  layout: ears       # = positions_file: ../../shared/data/arrays/locata_benchmark2.csv
-  placement: project # each microphone moved onto the fitted sphere (at most 4 mm)
+  model: sphere      # rigid sphere, radius 0.0875 m, the invented layout
+  layout: nao_like
+  radius_m: 0.0875
   # Head centre at sitting/standing-robot height 1.2 m, slightly off the room's
   # centre lines (x = 2.8 m of 6, y = 2.2 m of 5) so that opposite walls do not give
   # coincident reflections. Facing +y (yaw 0), the frontal half circle of 1 m reaches

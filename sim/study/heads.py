@@ -1,0 +1,213 @@
+"""Old head, new head and the study side by side: ``python -m sim.study.heads``.
+
+Runs the two-speaker study on the study's array (``scenarios/two_speaker.yaml``, layout
+``ears``, the default) and on the old invented head (``scenarios/two_speaker_nao_like.yaml``,
+layout ``nao_like``), and writes ``head_comparison.md`` and ``head_comparison.csv``: per
+head the DI figures of both RLSFI designs, the 1-D and 2-D gains (output minus input
+fwSegSNR, mean over the target azimuths) with the interferer at head height and raised,
+and whether each of the study's claims reproduces; the study's values beside them
+(:data:`sim.study.tables.PAPER`). Every number and verdict is computed from the runs.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from sim.cache import Cache, parse_size
+from sim.checks import writable_dir
+from sim.cli import Parser, run_cli
+from sim.scenario import load_scenario
+from sim.scene import build_head
+from sim.study.claims import claims
+from sim.study.engine import run_study
+from sim.study.tables import PAPER, PAPER_DI, design_table
+
+__all__ = ["HEAD_SCENARIOS", "STUDY_GAIN_TOLERANCE_DB", "gains", "head_figures",
+           "paper_figures", "comparison_table", "comparison_markdown", "compare_heads"]
+
+ROOT = Path(__file__).resolve().parents[2]
+#: The compared heads: name -> scenario (identical but for the head section).
+HEAD_SCENARIOS = {"ears": ROOT / "scenarios" / "two_speaker.yaml",
+                  "nao_like": ROOT / "scenarios" / "two_speaker_nao_like.yaml"}
+#: A mean gain (or its change) "reproduces the study's level" within this margin, dB.
+STUDY_GAIN_TOLERANCE_DB = 0.5
+#: The interferer elevations of the study (theta, deg): at head height and raised.
+THETA_IN, THETA_OUT = 90.0, 73.3
+
+
+def gains(summary: pd.DataFrame) -> dict:
+    """Mean gains (output minus input fwSegSNR over the target azimuths), dB.
+
+    ``summary``: rows per (theta_int_deg, target_azimuth_deg) with ``input_db``,
+    ``rlsfi_1d_db``, ``rlsfi_2d_db``. Keys ``g1d_90, g1d_73, g2d_90, g2d_73`` and the
+    changes ``d1d, d2d`` (raised minus head height)."""
+    out = {}
+    for key, theta in (("90", THETA_IN), ("73", THETA_OUT)):
+        part = summary[np.isclose(summary.theta_int_deg, theta)]
+        for dim in ("1d", "2d"):
+            out[f"g{dim}_{key}"] = float((part[f"rlsfi_{dim}_db"] - part.input_db).mean())
+    out["d1d"] = out["g1d_73"] - out["g1d_90"]
+    out["d2d"] = out["g2d_73"] - out["g2d_90"]
+    return out
+
+
+def paper_figures() -> dict:
+    """The study's gains from its fwSegSNR bars (:data:`PAPER`), as :func:`gains`."""
+    rows = [{"theta_int_deg": t, "input_db": i, "rlsfi_1d_db": a, "rlsfi_2d_db": b}
+            for t, v in PAPER.items()
+            for i, a, b in zip(v["input"], v["rlsfi_1d"], v["rlsfi_2d"])]
+    return gains(pd.DataFrame(rows))
+
+
+def head_figures(result) -> dict:
+    """The compared figures of one study run (:class:`sim.study.engine.StudyResult`):
+    :func:`gains`, the DI figures over 300..5000 Hz (look straight ahead), the smallest
+    2-D over 1-D margin, and the verdict of each of the study's claims
+    (:func:`sim.study.claims.claims`, keyed ``claim_<i>``)."""
+    s = result.summary()
+    design = design_table(result)
+    d1, d2 = design.di_1d_db.to_numpy(), design.di_2d_db.to_numpy()
+    f = design.freq_hz.to_numpy()
+    mid = (f >= 400) & (f <= 3400)
+    out = dict(gains(s), di2d_above11_pct=100 * float(np.mean(d2 > 11)),
+               di2d_min_db=float(d2.min()), di2d_max_db=float(d2.max()),
+               di1d_below0_pct=100 * float(np.mean(d1[mid] < 0)),
+               di1d_min_db=float(d1.min()), di1d_min_hz=float(f[np.argmin(d1)]),
+               margin_2d_1d_min_db=float((s.rlsfi_2d_db - s.rlsfi_1d_db).min()))
+    for i, c in enumerate(claims(s, design)):
+        out[f"claim_{i}"] = (c["claim"], c["reproduced"])
+    return out
+
+
+def _verdict(ok) -> str:
+    return {True: "yes", False: "**no**", None: "n/a"}[ok]
+
+
+def _close(x: float, ref: float) -> bool:
+    return bool(abs(x - ref) <= STUDY_GAIN_TOLERANCE_DB)
+
+
+def comparison_table(figs: dict[str, dict]) -> pd.DataFrame:
+    """One row per quantity: the value for each head and the study's (NaN where the
+    study gives no number). ``figs``: head name -> :func:`head_figures`."""
+    p = paper_figures()
+    rows = [("2-D DI > 11 dB, % of 300..5000 Hz", "di2d_above11_pct", np.nan),
+            ("2-D DI minimum, dB", "di2d_min_db", np.nan),
+            ("2-D DI maximum, dB", "di2d_max_db", 12.3),
+            ("1-D DI < 0 dB, % of 400..3400 Hz", "di1d_below0_pct", np.nan),
+            ("1-D DI minimum, dB", "di1d_min_db", -13.0),
+            ("1-D DI minimum at, Hz", "di1d_min_hz", 2300.0),
+            ("1-D gain, theta_int 90, dB", "g1d_90", p["g1d_90"]),
+            ("1-D gain, theta_int 73.3, dB", "g1d_73", p["g1d_73"]),
+            ("1-D gain change (shrink), dB", "d1d", p["d1d"]),
+            ("2-D gain, theta_int 90, dB", "g2d_90", p["g2d_90"]),
+            ("2-D gain, theta_int 73.3, dB", "g2d_73", p["g2d_73"]),
+            ("2-D gain change, dB", "d2d", p["d2d"]),
+            ("smallest 2-D minus 1-D margin, dB", "margin_2d_1d_min_db", np.nan)]
+    return pd.DataFrame([{"quantity": q, "key": k, **{h: f[k] for h, f in figs.items()},
+                          "study": ref} for q, k, ref in rows])
+
+
+def _claim_rows(figs: dict[str, dict]) -> list[str]:
+    """Markdown rows: each study claim (the run's verdicts), then the level checks."""
+    p = paper_figures()
+    names = list(figs)
+    first = figs[names[0]]
+    lines = []
+    for key in sorted(k for k in first if k.startswith("claim_")):
+        text = first[key][0]
+        lines.append(f"| {text} | " + " | ".join(_verdict(figs[h][key][1]) for h in names)
+                     + " |")
+    tol = f"{STUDY_GAIN_TOLERANCE_DB:g} dB"
+    for label, k in (("1-D gain shrink", "d1d"), ("2-D gain level at theta_int 90", "g2d_90"),
+                     ("2-D gain level at theta_int 73.3", "g2d_73")):
+        lines.append(f"| {label} within {tol} of the study's {p[k]:+.2f} dB | " + " | ".join(
+            f"{_verdict(_close(figs[h][k], p[k]))} ({figs[h][k]:+.2f} dB)" for h in names)
+            + " |")
+    return lines
+
+
+def comparison_markdown(figs: dict[str, dict], quick: bool) -> str:
+    """``head_comparison.md``: the table of :func:`comparison_table` and the claims."""
+    names = list(figs)
+    tab = comparison_table(figs)
+    fmt = (lambda v: "" if not np.isfinite(v) else f"{v:.0f}" if abs(v) >= 100 else f"{v:.2f}")
+    lines = ["# The study's array against the old head, beside the study", "",
+             f"Two runs of the two-speaker study ({'quick, ' if quick else ''}"
+             f"`python -m sim.study.heads{' --quick' if quick else ''}`), identical but for "
+             "the head:", ""]
+    lines += [f"* `{h}` (`{HEAD_SCENARIOS[h].relative_to(ROOT)}`): {figs[h]['head']}"
+              for h in names]
+    lines += ["", "Gains are output minus input fwSegSNR, mean over the 7 target azimuths; "
+              "the study's from its bar figure. DI of the designs looking straight ahead. "
+              f"The study's DI statements: 2-D {PAPER_DI['2d']}; 1-D {PAPER_DI['1d']}.", "",
+              "| quantity | " + " | ".join(f"`{h}`" for h in names) + " | the study |",
+              "| --- | " + " | ".join("---:" for _ in names) + " | ---: |"]
+    for _, r in tab.iterrows():
+        lines.append(f"| {r.quantity} | " + " | ".join(fmt(r[h]) for h in names)
+                     + f" | {fmt(r.study)} |")
+    lines += ["", "## Which claims reproduce", "",
+              "| claim | " + " | ".join(f"`{h}`" for h in names) + " |",
+              "| --- | " + " | ".join(":---:" for _ in names) + " |"]
+    lines += _claim_rows(figs)
+    return "\n".join(lines) + "\n"
+
+
+def compare_heads(out_dir, quick: bool = False, cache=None, workers: int | None = None,
+                  scenarios: dict | None = None) -> dict[str, dict]:
+    """Run the study for each head of ``scenarios`` (default :data:`HEAD_SCENARIOS`) and
+    write ``head_comparison.md`` and ``head_comparison.csv`` into ``out_dir``.
+
+    Returns head name -> :func:`head_figures`."""
+    out_dir = Path(out_dir)
+    figs = {}
+    for name, path in (scenarios or HEAD_SCENARIOS).items():
+        scenario = load_scenario(path)
+        res = run_study(scenario, quick=quick, progress=False, cache=cache, workers=workers)
+        figs[name] = dict(head_figures(res), head=build_head(scenario).describe())
+    comparison_table(figs).to_csv(out_dir / "head_comparison.csv", index=False,
+                                  float_format="%.4f")
+    (out_dir / "head_comparison.md").write_text(comparison_markdown(figs, quick))
+    return figs
+
+
+def _parser():
+    p = Parser(prog="python -m sim.study.heads", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", default="reports", help="directory of head_comparison.md/.csv "
+                   "(default: reports)")
+    p.add_argument("--quick", action="store_true", help="short speech (speech."
+                   "quick_duration_s per source; default: off, the full study)")
+    p.add_argument("--cache", default=None, help="cache directory for designs and RIRs "
+                   "(default: $HEADROOM_CACHE or ./.cache/headroom)")
+    p.add_argument("--cache-size", default=None, metavar="SIZE",
+                   help="cache bound, e.g. 2G (default: $HEADROOM_CACHE_SIZE or 2G)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes "
+                   "(default: min(2, CPUs))")
+    return p
+
+
+def _main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be a whole number >= 1 (got {args.workers})")
+    size = None if args.cache_size is None else parse_size(args.cache_size, "--cache-size")
+    out = Path(args.out)
+    writable_dir(out, "--out")
+    cache = Cache(args.cache, max_bytes=size)
+    t0 = time.perf_counter()
+    compare_heads(out, quick=args.quick, cache=cache, workers=args.workers)
+    print(f"wrote {out / 'head_comparison.md'} and {out / 'head_comparison.csv'} "
+          f"({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+def main(argv=None) -> int:
+    return run_cli(_main, argv, prog="sim.study.heads")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
