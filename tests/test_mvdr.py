@@ -17,7 +17,7 @@ from beamforming.fir import fir_freqs
 from beamforming.measures import diffuse_matrix, directivity_index, look_transfer, white_noise_gain
 from beamforming.mvdr import mvdr_weights, null_directions, solve_mvdr
 from sim.geometry import Directions
-from sim.head import default_head
+from sim.head.sphere import nao_like_head
 
 LOOK = Directions.from_degrees(90, 90)
 FREQS = fir_freqs(1024, 16000)                  # the study's 513 design frequencies
@@ -25,7 +25,10 @@ FREQS = fir_freqs(1024, 16000)                  # the study's 513 design frequen
 
 @pytest.fixture(scope="module")
 def head():
-    return default_head()
+    """The old default head: the conditioning and null-depth figures below were measured
+    on it (the EARS head's diffuse matrix is worse conditioned towards DC: 492 of 513
+    frequencies with cond < 1e8, LCMV nulls -235 dB at worst)."""
+    return nao_like_head()
 
 
 @pytest.fixture(scope="module")

@@ -89,9 +89,14 @@ def test_single_reflecting_wall(head):
     v = image - HEAD_POS
     err = _spectrum_error_db(h, lambda f: _point_response(head, f, v, gain=np.sqrt(1 - alpha)))
     assert err < -77, err                        # measured -79.9 dB
-    # it arrives at the image source's delay
-    env = np.sum(h ** 2, axis=0)
-    assert abs(np.argmax(env) - np.linalg.norm(v) / C * FS) < 1   # measured 0.43 samples
+    # it arrives at the image source's delay: each microphone on the side facing the
+    # image peaks at its own straight-path delay (measured within 0.48 samples for the
+    # EARS head, 0.37 for nao_like; the shadowed ones take the longer way round)
+    pos = head.mic_positions_m
+    lit = pos @ v > 0
+    delay = np.linalg.norm(v - pos, axis=1) / C * FS
+    assert lit.sum() >= 3
+    assert np.abs(np.argmax(h ** 2, axis=1) - delay)[lit].max() < 1
 
 
 # ------------------------------------------------------------------------------- T60

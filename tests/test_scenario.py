@@ -29,7 +29,12 @@ def shipped():
 
 
 def _study_dict() -> dict:
-    return yaml.safe_load(SHIPPED.read_text())
+    """The shipped study on the built-in head (no ``layout``: ``nao_like``, radius
+    0.0875 m, no positions file), which the validation limits below are written for."""
+    d = yaml.safe_load(SHIPPED.read_text())
+    d["head"].pop("layout")
+    d["head"]["radius_m"] = 0.0875
+    return d
 
 
 def _sources_dict() -> dict:
@@ -451,14 +456,14 @@ def test_build_heads(tmp_path):
     from sim.geometry import ring_grid
     from sim.head.freefield import FreeFieldArray
     from sim.head.sofa import SofaHead, write_sofa
-    from sim.head.sphere import RigidSphereHead, default_head
+    from sim.head.sphere import RigidSphereHead, nao_like_head
     from sim.scene import build_head
 
     d = _sources_dict()
     h = build_head(parse_scenario(d))
     assert isinstance(h, RigidSphereHead) and h.n_mics == 12
-    np.testing.assert_allclose(h.mic_positions, default_head().mic_positions)
-    assert h.source_distance == default_head().source_distance == 1.1   # as measured in the study
+    np.testing.assert_allclose(h.mic_positions, nao_like_head().mic_positions)
+    assert h.source_distance == nao_like_head().source_distance == 1.1   # as measured in the study
     d["head"]["design_distance_m"] = None
     assert build_head(parse_scenario(d)).source_distance is None         # plane waves
     d["head"]["design_distance_m"] = 0.05
@@ -471,7 +476,7 @@ def test_build_heads(tmp_path):
     assert isinstance(h, FreeFieldArray) and h.n_mics == 3
     np.testing.assert_allclose(np.linalg.norm(h.mic_positions, axis=1), 0.05)
     # a SOFA head written next to the scenario, referenced relatively
-    write_sofa(RigidSphereHead(mic_directions=default_head().mic_directions[:4]),
+    write_sofa(RigidSphereHead(mic_directions=nao_like_head().mic_directions[:4]),
                tmp_path / "four.sofa", ring_grid(90.0, 30.0), fs=16000, n_taps=64)
     d["head"] = {"model": "sofa", "sofa_path": "four.sofa", "n_mics": 4,
                  "position_m": [2.8, 2.2, 1.2]}
