@@ -87,8 +87,9 @@ _MARGIN_DIRS = Directions.from_degrees([20, 75, 140, 200, 260, 320, 100, 250],
 def test_head_related_beats_free_field_on_the_head(estimator):
     """The free-field steering ignores the head's diffraction (1.5x the free-field phase
     at low frequencies, shadowing): on the head it is biased, the head-related one not.
-    Measured (8 directions, 0 dB SNR white noise, mean error): srp_phat 0.13 vs 2.81
-    deg, music 0.06 vs 2.50 deg."""
+    Measured on the default (EARS, 58 mm) head (8 directions, 0 dB SNR white noise, mean
+    error): srp_phat 0.15 vs 0.76 deg, music 0.17 vs 0.68 deg (on the 87.5 mm nao_like
+    head: 0.13 vs 2.81, 0.06 vs 2.50 deg; the smaller head diffracts less)."""
     err = {}
     for ff in (False, True):
         name = estimator + ("_freefield" if ff else "")
@@ -97,7 +98,7 @@ def test_head_related_beats_free_field_on_the_head(estimator):
              for i in range(_MARGIN_DIRS.n)]
         err[ff] = float(np.mean(e))
     assert err[False] < 0.3
-    assert err[True] > err[False] + 2.0
+    assert err[True] > err[False] + 0.4
 
 
 @pytest.mark.parametrize("method, tol_deg", [("music", 0.2), ("srp_phat", 3.5)])

@@ -9,7 +9,7 @@ import pytest
 from scipy.signal import oaconvolve
 
 from sim.geometry import fibonacci_grid, rotation_matrix
-from sim.head import default_head
+from sim.head.sphere import nao_like_head
 from sim.motion import HeadMotion, MovingRenderer, Path, Sinusoid, Waypoints, pose_schedule
 from sim.room import HeadRoom, Pose, SourceDirectivity
 from sim.speech import speech_signal
@@ -20,7 +20,10 @@ SRC = np.array([3.05, 3.45, 1.2])            # 1 m in front of the default head
 
 @pytest.fixture(scope="module")
 def head():
-    return default_head()
+    """The old default head (nao_like): the block-edge negative controls below were
+    measured on it. The EARS head changes less between yaw 0 and 90 deg, so hard block
+    switching clicks less there (step ratio 1.36 on speech, 1.71 on tones)."""
+    return nao_like_head()
 
 
 @pytest.fixture(scope="module")
