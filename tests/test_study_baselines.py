@@ -51,16 +51,18 @@ def test_lcmv_nulls_the_scene_interferer(run):
 def test_oracle_is_an_upper_bound_and_ranked_apart(run):
     _, out, res = run
     df = res.scenes
-    for m in ("rlsfi_2d", "das", "lcmv"):
-        # measured (anechoic): the oracle leads by 3.3 (LCMV, whose null removes the
-        # direct interferer) .. 27 dB; fwSegSNR saturates at 35 dB
-        assert np.all(df["mvdr_oracle_db"] > df[f"{m}_db"] + 3), m
+    # measured (anechoic, EARS head): the oracle (33.8..35.0 dB, near fwSegSNR's 35 dB
+    # ceiling) leads the LCMV, whose null removes the direct interferer, by 1.14..2.20 dB
+    # (nao_like: 3.3 dB), the others by more
+    for m, lead in (("rlsfi_2d", 3.0), ("das", 3.0), ("lcmv", 0.9)):
+        assert np.all(df["mvdr_oracle_db"] > df[f"{m}_db"] + lead), m
     md = (out / "ranking.md").read_text()
     assert "| upper bound | Oracle MVDR (upper bound) (`mvdr_oracle`)" in md
     design = pd.read_csv(out / "design_wng_di.csv")
     assert {"di_2d_db", "das_di_db", "das_wng_db", "lcmv_di_db", "mvdr_oracle_wng_db"} <= \
         set(design.columns)
-    np.testing.assert_allclose(design.das_wng_db.min(), 10.9, atol=0.1)   # ||d||^2 >= 10.9 dB
+    # ||d||^2 >= 10.73 dB over 300..5000 Hz on the EARS head (10.95 dB on nao_like)
+    np.testing.assert_allclose(design.das_wng_db.min(), 10.73, atol=0.05)
 
 
 def test_self_noise_in_the_study_engine(tmp_path):
