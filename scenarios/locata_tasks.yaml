@@ -1,4 +1,4 @@
-# LOCATA-style localisation and tracking tasks in simulation (issue 21; Evers et al.,
+# LOCATA-style localisation and tracking tasks in simulation (Evers et al.,
 # "LOCATA Challenge - Evaluation Tasks and Measures", IWAENC 2018). The study's room and
 # 12-microphone head (scenarios/two_speaker.yaml), two talkers with the built-in voices.
 # Each task picks its talkers and what moves; run one with

@@ -1,4 +1,4 @@
-# turning_head.yaml steered from estimates (issue 21): beside `fixed` and `bank`
+# turning_head.yaml steered from estimates: beside `fixed` and `bank`
 # (which follow the true direction), `follow_estimate` localises and tracks the talkers
 # in the scene's own 12-channel mixture and steers the bank towards the tracked target
 # (sim.study.follow); doa_errors.csv holds the tracked look's error per frame.

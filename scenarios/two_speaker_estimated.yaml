@@ -1,4 +1,4 @@
-# The two-speaker study steered from estimates (issue 21): every scene's beamformers
+# The two-speaker study steered from estimates: every scene's beamformers
 # are designed towards the target direction localised from the scene's own mixture
 # (sim.evaluate.steering), beside the oracle (the true direction), side by side in
 # fwsegsnr.csv (column `steering`), with doa_errors.csv and steering.md.

@@ -66,7 +66,7 @@ QUICK_REPETITIONS = 2
 #: in-plane interferers' direct sound less than nao_like's (band mean -5.4 against
 #: -7.3 dB re the look; ring DI 8.1 against 9.3 dB, the 1-D design's 10.0 dB): at head
 #: height its lead over the 1-D design is the reverberation only (docs/measurements.md,
-#: section of branch reports). The thresholds leave ~0.25 dB / 0.45 dB.
+#: EARS-head section). The thresholds leave ~0.25 dB / 0.45 dB.
 MARGIN_2D_OVER_1D_DB = 0.7
 MARGIN_2D_OVER_INPUT_DB = 2.5
 

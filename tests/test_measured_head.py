@@ -147,7 +147,7 @@ def test_ears_head_matches_the_file():
     assert head.n_mics == 12 and pf.labels == tuple(str(i) for i in range(1, 13))
     rel = pf.positions_m - fit.centre_m
     dev = np.linalg.norm(head.mic_positions_m - rel, axis=1)
-    assert dev.max() < 5e-3                      # issue 20: within 5 mm; measured 3.95 mm
+    assert dev.max() < 5e-3                      # within 5 mm of the file; measured 3.95 mm
     assert fit.max_abs_m < 4e-3                  # the data README: within 4 mm
     assert 0.055 < head.radius < 0.062           # README: about 58.3 mm
     assert np.sum(head.mic_positions_m[:, 0] < 0) == 7

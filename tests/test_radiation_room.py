@@ -30,7 +30,7 @@ def _spec(h, n=8192):
 
 #: Largest difference from the golden RIRs, relative to their peak. Measured: 2e-17 ..
 #: 3e-16 between OpenBLAS's Haswell and SandyBridge kernels on one machine, 1.1e-14
-#: between two machines (issue 18); the chain (pra's C++ image sources, FFTs, the
+#: between two machines; the chain (pra's C++ image sources, FFTs, the
 #: tail's matrix products) is floating point, so not bit for bit.
 FIRST_ORDER_RTOL = 1e-13
 
@@ -41,7 +41,7 @@ def test_first_order_patterns_match_the_golden_rirs():
     The file was first written by the code before the frequency-dependent path existed
     (so that path provably left the first-order patterns alone); its values are checked
     against physics in tests/test_directivity.py. It was rewritten once when the diffuse
-    tail's mixing became the unique Hermitian square root (issue 18; the first 128
+    tail's mixing became the unique Hermitian square root (the first 128
     samples, before the tail starts, were bit-identical to the old file's). Regenerate
     after a deliberate change with ``HEADROOM_UPDATE_GOLDEN=1 python -m pytest
     tests/test_radiation_room.py -k golden``.

@@ -1,4 +1,4 @@
-"""Closed-loop steering (issue 21 item 3): the static study's ``study.steering``
+"""Closed-loop steering: the static study's ``study.steering``
 (oracle / estimated, :mod:`sim.evaluate.steering`) and the moving study's
 ``follow_estimate`` (:mod:`sim.study.follow`)."""
 

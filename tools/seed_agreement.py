@@ -5,7 +5,7 @@ and with another, and compares their ``gains.csv`` rows (theta_int, target azimu
 method): the fraction of rows whose gains agree within their combined 95 % interval
 (:func:`sim.stats.intervals_agree`; about 95 % when the intervals are calibrated) and
 the median interval half-width. Exit 1 when the agreement is below ``--min-agree``
-or the median half-width above ``--max-half-width`` (issue 18's done-when check),
+or the median half-width above ``--max-half-width``,
 0 otherwise::
 
     PYTHONPATH=. python tools/seed_agreement.py scenarios/two_speaker.yaml --seeds 2017 7

@@ -1,4 +1,4 @@
-"""Localisation and tracking of talkers with the head-mounted array (issue 21).
+"""Localisation and tracking of talkers with the head-mounted array.
 
 * :func:`sim.localize.estimate.estimate_doa` -- the ``n_sources`` strongest directions
   of an (N, T) recording, head frame, by SRP-PHAT or broadband MUSIC steered with the
