@@ -198,6 +198,99 @@ def main(argv=None) -> int:
     return run_cli(_main, argv, prog="beamforming.design")
 
 
+def _shared_sphere_transfer(head, freqs):
+    """The 5-deg sphere grid's transfers, computed once and shared by every method.
+
+    Returns
+    -------
+    G_sphere : ndarray, complex, shape (F, D, N)
+        The head's transfers on ``sphere_grid(5.0)`` at ``freqs``.
+    transfer : callable
+        ``transfer(f, grid)``: ``G_sphere`` when asked for that grid at ``freqs``,
+        otherwise the head's own transfers.
+    """
+    sg = sphere_grid(5.0)
+    G_sphere = head.transfer(freqs, sg)
+
+    def transfer(f, grid):                 # the 5-deg sphere grid's transfers are shared
+        same = (grid.n == sg.n and np.array_equal(grid.phi, sg.phi)
+                and np.array_equal(grid.theta, sg.theta) and np.array_equal(f, freqs))
+        return G_sphere if same else default_transfer(head)(f, grid)
+
+    return G_sphere, transfer
+
+
+def _design_method(method, args, head, freqs, dense, look, transfer, G_sphere, out):
+    """Design one method, write its filters and measures, print its summary.
+
+    Returns the method's ``Design``.
+    """
+    params = _params(args, method)
+    full = dict(method_params(method), **params)
+    t0 = time.perf_counter()
+    w = design_weights(method, head, freqs, look, transfer=transfer, **params)
+    fir = fir_filters(w, args.fs, args.length)
+    t_design = time.perf_counter() - t0
+    des = Design(method, freqs, w, look, full.get("wng_db"),
+                 white_noise_gain(w, head, freqs, look))
+    np.save(out / f"{method}_fir.npy", fir)
+    write_wav(out / f"{method}_fir.wav", fir, int(round(args.fs)))
+    di = directivity_index(w, head, freqs, look, transfer=G_sphere)
+    fm = fir_measures(des, fir, head, args.fs, freqs)
+    _write_csv(out / f"{method}_measures.csv", {
+        "freq_hz": freqs, "wng_ideal_db": des.wng_db, "wng_fir_db": fm["wng_db"],
+        "di_ideal_db": di, "di_fir_db": fm["di_db"], "wng_active": des.wng_active})
+    fd = fir_measures(des, fir, head, args.fs, dense)
+    _write_csv(out / f"{method}_measures_dense.csv", {
+        "freq_hz": dense, "wng_fir_db": fd["wng_db"], "di_fir_db": fd["di_db"]})
+    band = (freqs >= 300) & (freqs <= 5000)
+    bd = (dense >= 300) & (dense <= 5000)
+    shown = ", ".join(f"{k} = {v:g}" if isinstance(v, float | int) else f"{k} = {v}"
+                      for k, v in full.items())
+    print(f"\n[{method}] {shown}: "
+          f"{w.shape[0]} frequencies designed in {t_design:.3f} s (with transfers and "
+          f"FIR); WNG on its bound at {des.wng_active.sum()} frequencies")
+    for fq in (500.0, 1000.0, 2000.0, 3000.0, 4000.0):
+        k = int(np.argmin(np.abs(freqs - fq)))
+        print(f"   {freqs[k]:6.0f} Hz: DI {di[k]:6.2f} dB (FIR {fm['di_db'][k]:6.2f}), "
+              f"WNG {des.wng_db[k]:6.2f} dB (FIR {fm['wng_db'][k]:6.2f})")
+    if method in POLYNOMIAL_METHODS and not args.no_figures:
+        _polynomial_report(method, args, head, freqs, transfer, params, out)
+    print(f"   300..5000 Hz: DI {di[band].min():.2f} .. {di[band].max():.2f} dB "
+          f"(max at {freqs[band][np.argmax(di[band])]:.0f} Hz, min at "
+          f"{freqs[band][np.argmin(di[band])]:.0f} Hz); FIR WNG on a 4x grid >= "
+          f"{fd['wng_db'][bd].min():.3f} dB (all bins: {fd['wng_db'].min():.3f} dB)")
+    return des
+
+
+def _polynomial_report(method, args, head, freqs, transfer, params, out):
+    """Write a steerable (polynomial) method's report and print its worst case."""
+    pdes, pgrid = design_of(method, head, freqs, transfer, **params)
+    with blas_threads(1):          # as the design (beamforming.polynomial_methods)
+        worst = write_report(method, pdes, head, transfer, out, args.fs, args.length,
+                             pgrid)
+    print(f"   steered over {pdes.steering.describe()} (order {pdes.order}, "
+          f"{pdes.prototypes.n} prototypes), worst over the looks and 300..8000 Hz: "
+          f"distortionless error {worst['max_distortion_db']:.3f} dB, WNG "
+          f"{worst['min_wng_db']:.2f} dB (bound {pdes.wng_bound_db:g} dB), "
+          f"beampattern error vs fixed median "
+          f"{worst['median_pattern_error_db']:.1f} dB")
+
+
+def _write_figures(args, designs, labels, head, look, freqs, G_sphere, out):
+    """The desired response, ring beampattern, beampatterns and WNG/DI figures."""
+    beamwidth = args.beamwidth if args.beamwidth is not None else 20.0
+    figures.fig_desired(look, beamwidth, out / "desired.png")
+    if "rlsfi_1d" in labels:
+        figures.fig_ring_beampattern(designs[labels["rlsfi_1d"]], head,
+                                     out / "ring_beampattern.png")
+    figures.fig_beampatterns(designs, head, path=out / "beampatterns.png")
+    k = (freqs >= 300) & (freqs <= 5000)
+    figures.fig_wng_di(designs, head, out / "wng_di.png",
+                       transfers={name: G_sphere[k] for name in designs})
+    print(f"\nfigures and filters written to {out}/")
+
+
 def _main(argv=None) -> int:
     from sim.checks import check_memory, writable_dir
 
@@ -217,77 +310,20 @@ def _main(argv=None) -> int:
                  f"the sphere grid's transfer matrix at {freqs.size} frequencies "
                  f"(--length {args.length})", "pass a smaller --length")
     dense = np.arange(4 * (freqs.size - 1) + 1) * (freqs[1] / 4)
-    sg = sphere_grid(5.0)
-    G_sphere = head.transfer(freqs, sg)
-
-    def transfer(f, grid):                 # the 5-deg sphere grid's transfers are shared
-        same = (grid.n == sg.n and np.array_equal(grid.phi, sg.phi)
-                and np.array_equal(grid.theta, sg.theta) and np.array_equal(f, freqs))
-        return G_sphere if same else default_transfer(head)(f, grid)
+    G_sphere, transfer = _shared_sphere_transfer(head, freqs)
 
     designs, labels = {}, {}
     print(f"designs: look phi = {args.look[0]:g} deg, theta = {args.look[1]:g} deg, "
           f"L = {args.length}, fs = {args.fs:g} Hz, {head.n_mics} mics, methods "
           f"{', '.join(methods)}\nhead: {head.describe()}")
     for method in methods:
-        params = _params(args, method)
-        full = dict(method_params(method), **params)
-        t0 = time.perf_counter()
-        w = design_weights(method, head, freqs, look, transfer=transfer, **params)
-        fir = fir_filters(w, args.fs, args.length)
-        t_design = time.perf_counter() - t0
-        des = Design(method, freqs, w, look, full.get("wng_db"),
-                     white_noise_gain(w, head, freqs, look))
+        des = _design_method(method, args, head, freqs, dense, look, transfer, G_sphere,
+                             out)
         label = method.replace("rlsfi_", "").upper().replace("D", "-D") \
             if method.startswith("rlsfi_") else method
         designs[label], labels[method] = des, label
-        np.save(out / f"{method}_fir.npy", fir)
-        write_wav(out / f"{method}_fir.wav", fir, int(round(args.fs)))
-        di = directivity_index(w, head, freqs, look, transfer=G_sphere)
-        fm = fir_measures(des, fir, head, args.fs, freqs)
-        _write_csv(out / f"{method}_measures.csv", {
-            "freq_hz": freqs, "wng_ideal_db": des.wng_db, "wng_fir_db": fm["wng_db"],
-            "di_ideal_db": di, "di_fir_db": fm["di_db"], "wng_active": des.wng_active})
-        fd = fir_measures(des, fir, head, args.fs, dense)
-        _write_csv(out / f"{method}_measures_dense.csv", {
-            "freq_hz": dense, "wng_fir_db": fd["wng_db"], "di_fir_db": fd["di_db"]})
-        band = (freqs >= 300) & (freqs <= 5000)
-        bd = (dense >= 300) & (dense <= 5000)
-        shown = ", ".join(f"{k} = {v:g}" if isinstance(v, float | int) else f"{k} = {v}"
-                          for k, v in full.items())
-        print(f"\n[{method}] {shown}: "
-              f"{w.shape[0]} frequencies designed in {t_design:.3f} s (with transfers and "
-              f"FIR); WNG on its bound at {des.wng_active.sum()} frequencies")
-        for fq in (500.0, 1000.0, 2000.0, 3000.0, 4000.0):
-            k = int(np.argmin(np.abs(freqs - fq)))
-            print(f"   {freqs[k]:6.0f} Hz: DI {di[k]:6.2f} dB (FIR {fm['di_db'][k]:6.2f}), "
-                  f"WNG {des.wng_db[k]:6.2f} dB (FIR {fm['wng_db'][k]:6.2f})")
-        if method in POLYNOMIAL_METHODS and not args.no_figures:
-            pdes, pgrid = design_of(method, head, freqs, transfer, **params)
-            with blas_threads(1):          # as the design (beamforming.polynomial_methods)
-                worst = write_report(method, pdes, head, transfer, out, args.fs, args.length,
-                                     pgrid)
-            print(f"   steered over {pdes.steering.describe()} (order {pdes.order}, "
-                  f"{pdes.prototypes.n} prototypes), worst over the looks and 300..8000 Hz: "
-                  f"distortionless error {worst['max_distortion_db']:.3f} dB, WNG "
-                  f"{worst['min_wng_db']:.2f} dB (bound {pdes.wng_bound_db:g} dB), "
-                  f"beampattern error vs fixed median "
-                  f"{worst['median_pattern_error_db']:.1f} dB")
-        print(f"   300..5000 Hz: DI {di[band].min():.2f} .. {di[band].max():.2f} dB "
-              f"(max at {freqs[band][np.argmax(di[band])]:.0f} Hz, min at "
-              f"{freqs[band][np.argmin(di[band])]:.0f} Hz); FIR WNG on a 4x grid >= "
-              f"{fd['wng_db'][bd].min():.3f} dB (all bins: {fd['wng_db'].min():.3f} dB)")
     if not args.no_figures:
-        beamwidth = args.beamwidth if args.beamwidth is not None else 20.0
-        figures.fig_desired(look, beamwidth, out / "desired.png")
-        if "rlsfi_1d" in labels:
-            figures.fig_ring_beampattern(designs[labels["rlsfi_1d"]], head,
-                                         out / "ring_beampattern.png")
-        figures.fig_beampatterns(designs, head, path=out / "beampatterns.png")
-        k = (freqs >= 300) & (freqs <= 5000)
-        figures.fig_wng_di(designs, head, out / "wng_di.png",
-                           transfers={name: G_sphere[k] for name in designs})
-        print(f"\nfigures and filters written to {out}/")
+        _write_figures(args, designs, labels, head, look, freqs, G_sphere, out)
     return 0
 
 
