@@ -43,6 +43,38 @@ def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: in
     """
     import sofar
 
+    fs, n_taps, d, path = _checked_inputs(head, directions, fs, n_taps, delay_samples,
+                                          path)
+    pos = np.atleast_2d(np.asarray(head.mic_positions, dtype=float))
+    n_mics = pos.shape[0]
+    ir = _impulse_responses(head, directions, fs, n_taps, d, distance, n_mics)
+    r, plane = _source_radius(head, distance, directions.n)
+    az, el = directions.to_sofa()
+
+    s = sofar.Sofa("SimpleFreeFieldHRIR")
+    s.Data_IR = ir
+    s.Data_Delay = np.zeros((1, n_mics))
+    s.Data_SamplingRate = fs
+    s.SourcePosition = np.stack([az, el, r], axis=1)
+    s.SourcePosition_Type = "spherical"
+    s.SourcePosition_Units = "degree, degree, metre"
+    s.ReceiverPosition = _ours_to_sofa(pos)
+    s.ListenerPosition = np.zeros((1, 3))
+    s.ListenerView = np.array([[1.0, 0.0, 0.0]])
+    s.ListenerUp = np.array([[0.0, 0.0, 1.0]])
+    _set_global_attributes(s, type(head).__name__, n_mics, d, plane, title, comment)
+    s.verify()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sofar.write_sofa(str(path), s)
+    return path
+
+
+def _checked_inputs(head, directions, fs, n_taps, delay_samples, path):
+    """Refuse a bad head, directions, ``fs``, ``n_taps``, delay or file name.
+
+    Returns ``(fs, n_taps, delay_samples, path)`` as float, int, int and Path.
+    """
     if not (hasattr(head, "transfer") and hasattr(head, "mic_positions")):
         raise ValueError("head must have transfer() and mic_positions (a HeadModel)")
     if not isinstance(directions, Directions):
@@ -58,9 +90,14 @@ def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: in
     path = Path(path)
     if path.suffix != ".sofa":
         raise ValueError(f"the SOFA file name must end in '.sofa', got {path.name}")
+    return fs, n_taps, d, path
 
-    pos = np.atleast_2d(np.asarray(head.mic_positions, dtype=float))
-    n_mics = pos.shape[0]
+
+def _impulse_responses(head, directions, fs, n_taps, d, distance, n_mics):
+    """The head's transfers with a ``d``-sample modelling delay, as impulse responses.
+
+    Returns an ndarray of shape (M directions, N mics, n_taps).
+    """
     f = np.fft.rfftfreq(n_taps, 1.0 / fs)
     h_f = np.asarray(head.transfer(f, directions, distance))
     if h_f.shape != (f.size, directions.n, n_mics):
@@ -69,9 +106,16 @@ def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: in
     if not np.all(np.isfinite(h_f)):
         raise ValueError("head.transfer returned non-finite values")
     x = h_f * np.exp(-2j * np.pi * f * d / fs)[:, None, None]
-    ir = np.fft.irfft(x, n=n_taps, axis=0).transpose(1, 2, 0)           # (M, N, L)
+    return np.fft.irfft(x, n=n_taps, axis=0).transpose(1, 2, 0)         # (M, N, L)
 
-    r = check_distance(distance, directions.n)
+
+def _source_radius(head, distance, n_directions):
+    """The SourcePosition radius per direction, m, and whether it is a plane-wave model.
+
+    ``distance``, else the head's ``source_distance`` / ``measurement_distance``; a
+    nominal 1 m (and ``plane = True``) when none is finite.
+    """
+    r = check_distance(distance, n_directions)
     plane = False
     if r is None:
         r0 = getattr(head, "source_distance", None)
@@ -79,21 +123,12 @@ def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: in
             r0 = getattr(head, "measurement_distance", None)
         if r0 is None or not np.isfinite(r0):
             plane, r0 = True, 1.0
-        r = np.full(directions.n, float(r0))
-    az, el = directions.to_sofa()
+        r = np.full(n_directions, float(r0))
+    return r, plane
 
-    s = sofar.Sofa("SimpleFreeFieldHRIR")
-    s.Data_IR = ir
-    s.Data_Delay = np.zeros((1, n_mics))
-    s.Data_SamplingRate = fs
-    s.SourcePosition = np.stack([az, el, r], axis=1)
-    s.SourcePosition_Type = "spherical"
-    s.SourcePosition_Units = "degree, degree, metre"
-    s.ReceiverPosition = _ours_to_sofa(pos)
-    s.ListenerPosition = np.zeros((1, 3))
-    s.ListenerView = np.array([[1.0, 0.0, 0.0]])
-    s.ListenerUp = np.array([[0.0, 0.0, 1.0]])
-    name = type(head).__name__
+
+def _set_global_attributes(s, name, n_mics, d, plane, title, comment):
+    """The GLOBAL_* metadata and headroom's delay / source-model attributes of ``s``."""
     now = _dt.datetime.now().strftime("%Y-%m-%d %H:%M:%S")
     try:
         from sim import __version__ as version
@@ -120,8 +155,3 @@ def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: in
     s.GLOBAL_RoomType = "free field"
     s.add_attribute(DELAY_ATTRIBUTE, str(d))
     s.add_attribute(SOURCE_MODEL_ATTRIBUTE, "plane wave" if plane else "point source")
-    s.verify()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        sofar.write_sofa(str(path), s)
-    return path
