@@ -224,6 +224,7 @@ class SofaHead:
 
     # -- reading ---------------------------------------------------------------------
     def _load(self):
+        """Read the file: impulse responses, geometry, delays, level, resampling."""
         path = self.path
         if not path.exists():
             raise ValueError(f"SOFA file not found: {path}")
@@ -237,49 +238,73 @@ class SofaHead:
         self.convention = conv
 
         if conv in _TF_CONVENTIONS:
-            re = _array(s, "Data_Real", path)
-            im = _array(s, "Data_Imag", path)
-            freqs = _array(s, "N", path).ravel()
-            if re.shape != im.shape:
-                raise ValueError(f"{path}: Data.Real and Data.Imag differ in shape")
-            re, im = self._mrn(re, path, "Data.Real"), self._mrn(im, path, "Data.Imag")
-            if re.shape[-1] != freqs.size or freqs.size < 2:
-                raise ValueError(f"{path}: N (frequencies) must have one value per bin")
-            df = freqs[1] - freqs[0]
-            if (abs(freqs[0]) > 1e-6 * df or df <= 0
-                    or not np.allclose(np.diff(freqs), df, rtol=1e-6, atol=1e-9 * df)):
-                raise ValueError(f"{path}: TF data must lie on a uniform frequency grid "
-                                 "from 0 Hz (an rfft grid); other grids are not supported")
-            n_time = 2 * (freqs.size - 1)
-            fs_file = n_time * df
-            ir = np.fft.irfft(re + 1j * im, n=n_time, axis=-1)
-            # Time origin moved to n_time // 4 so that acausal parts do not wrap.
-            shift = n_time // 4
-            ir = np.roll(ir, shift, axis=-1)
-            ir_delay = np.full(ir.shape[:2], float(shift))
+            ir, fs_file, ir_delay = self._read_tf(s, path)
         else:
-            ir = self._mrn(_array(s, "Data_IR", path), path, "Data.IR")
-            fs_file = float(np.ravel(_array(s, "Data_SamplingRate", path))[0])
-            units = str(getattr(s, "Data_SamplingRate_Units", "hertz")).lower()
-            if units not in ("hertz", "hz"):
-                raise ValueError(f"{path}: Data.SamplingRate_Units {units!r} not supported")
-            if getattr(s, "Data_Delay", None) is None:
-                ir_delay = np.zeros(ir.shape[:2])
-            else:
-                d = np.atleast_2d(_array(s, "Data_Delay", path))
-                if d.ndim > 2:
-                    d = d.reshape(d.shape[0], -1)
-                try:
-                    ir_delay = np.broadcast_to(d, ir.shape[:2]).astype(float)
-                except ValueError:
-                    raise ValueError(f"{path}: Data.Delay shape {d.shape} does not match "
-                                     f"(M, R) = {ir.shape[:2]}") from None
+            ir, fs_file, ir_delay = self._read_ir(s, path)
         if not fs_file > 0:
             raise ValueError(f"{path}: sampling rate must be positive, got {fs_file}")
         n_dir, n_rec, _ = ir.shape
         self.file_fs = fs_file
 
-        # Geometry.
+        dist = self._read_sources(s, path, n_dir)
+        self._read_receivers(s, path, n_rec)
+        plane = str(getattr(s, SOURCE_MODEL_ATTRIBUTE, "")).strip().lower() == "plane wave"
+        self.measurement_distance = math.inf if plane else float(np.median(dist))
+
+        ir, d_min = _apply_data_delay(ir, ir_delay)
+        tau0, gain = self._common_delay_and_gain(s, path, ir, ir_delay, d_min, fs_file)
+        self.removed_delay = (tau0 + d_min) / fs_file
+        self.gain = gain
+        self._resample_and_index(ir, gain, tau0, fs_file, n_dir)
+
+    def _read_tf(self, s, path):
+        """A TF convention's spectra as impulse responses (M, R, n_time), the file's
+        sampling rate, Hz, and the per-response delay, samples (M, R)."""
+        re = _array(s, "Data_Real", path)
+        im = _array(s, "Data_Imag", path)
+        freqs = _array(s, "N", path).ravel()
+        if re.shape != im.shape:
+            raise ValueError(f"{path}: Data.Real and Data.Imag differ in shape")
+        re, im = self._mrn(re, path, "Data.Real"), self._mrn(im, path, "Data.Imag")
+        if re.shape[-1] != freqs.size or freqs.size < 2:
+            raise ValueError(f"{path}: N (frequencies) must have one value per bin")
+        df = freqs[1] - freqs[0]
+        if (abs(freqs[0]) > 1e-6 * df or df <= 0
+                or not np.allclose(np.diff(freqs), df, rtol=1e-6, atol=1e-9 * df)):
+            raise ValueError(f"{path}: TF data must lie on a uniform frequency grid "
+                             "from 0 Hz (an rfft grid); other grids are not supported")
+        n_time = 2 * (freqs.size - 1)
+        fs_file = n_time * df
+        ir = np.fft.irfft(re + 1j * im, n=n_time, axis=-1)
+        # Time origin moved to n_time // 4 so that acausal parts do not wrap.
+        shift = n_time // 4
+        ir = np.roll(ir, shift, axis=-1)
+        ir_delay = np.full(ir.shape[:2], float(shift))
+        return ir, fs_file, ir_delay
+
+    def _read_ir(self, s, path):
+        """An IR convention's impulse responses (M, R, L), the file's sampling rate, Hz,
+        and Data.Delay broadcast to (M, R), samples."""
+        ir = self._mrn(_array(s, "Data_IR", path), path, "Data.IR")
+        fs_file = float(np.ravel(_array(s, "Data_SamplingRate", path))[0])
+        units = str(getattr(s, "Data_SamplingRate_Units", "hertz")).lower()
+        if units not in ("hertz", "hz"):
+            raise ValueError(f"{path}: Data.SamplingRate_Units {units!r} not supported")
+        if getattr(s, "Data_Delay", None) is None:
+            ir_delay = np.zeros(ir.shape[:2])
+        else:
+            d = np.atleast_2d(_array(s, "Data_Delay", path))
+            if d.ndim > 2:
+                d = d.reshape(d.shape[0], -1)
+            try:
+                ir_delay = np.broadcast_to(d, ir.shape[:2]).astype(float)
+            except ValueError:
+                raise ValueError(f"{path}: Data.Delay shape {d.shape} does not match "
+                                 f"(M, R) = {ir.shape[:2]}") from None
+        return ir, fs_file, ir_delay
+
+    def _read_sources(self, s, path, n_dir):
+        """Set ``directions`` (in the listener's frame) and ``distances``, m; return them."""
         src = _positions(s, "SourcePosition", path)
         lis = _positions(s, "ListenerPosition", path, default=[0.0, 0.0, 0.0])
         view = _positions(s, "ListenerView", path, default=[1.0, 0.0, 0.0])
@@ -304,7 +329,10 @@ class SofaHead:
             raise ValueError(f"{path}: a source coincides with the listener position")
         self.directions = Directions.from_vectors(_sofa_to_ours(local))
         self.distances = dist
+        return dist
 
+    def _read_receivers(self, s, path, n_rec):
+        """Set ``mic_positions`` (N, 3), m, from ReceiverPosition (fixed receivers only)."""
         rec = _array(s, "ReceiverPosition", path)
         if rec.ndim == 3:
             if not np.allclose(rec, rec[:, :, :1]):
@@ -326,27 +354,9 @@ class SofaHead:
         r.ReceiverPosition_Units = getattr(s, "ReceiverPosition_Units", "metre")
         self.mic_positions = _sofa_to_ours(_positions(r, "ReceiverPosition", path))
 
-        plane = str(getattr(s, SOURCE_MODEL_ATTRIBUTE, "")).strip().lower() == "plane wave"
-        self.measurement_distance = math.inf if plane else float(np.median(dist))
-
-        # Data.Delay applied as shifts (integer, or fractional in the frequency domain).
-        d_min = float(np.floor(ir_delay.min()))
-        rel_d = ir_delay - d_min
-        if np.any(rel_d > 0):
-            n_new = ir.shape[-1] + int(math.ceil(rel_d.max()))
-            if np.allclose(rel_d, np.round(rel_d)):
-                out = np.zeros(ir.shape[:2] + (n_new,))
-                for (mi, ri), k in np.ndenumerate(np.round(rel_d).astype(int)):
-                    out[mi, ri, k:k + ir.shape[-1]] = ir[mi, ri]
-            else:
-                nfft = 2 * n_new
-                spec = np.fft.rfft(ir, nfft, axis=-1)
-                fk = np.fft.rfftfreq(nfft)
-                spec *= np.exp(-2j * np.pi * fk * rel_d[..., None])
-                out = np.fft.irfft(spec, nfft, axis=-1)[..., :n_new]
-            ir = out
-
-        # Common delay (in samples of the aligned array) and level.
+    def _common_delay_and_gain(self, s, path, ir, ir_delay, d_min, fs_file):
+        """The common delay ``tau0`` (samples of the aligned array) and the level gain:
+        headroom's stored modelling delay, else the measured group delay and level."""
         hdelay = getattr(s, DELAY_ATTRIBUTE, None)
         if hdelay is not None:
             try:
@@ -362,10 +372,11 @@ class SofaHead:
             if not level > 0:
                 raise ValueError(f"{path}: the impulse responses are all zero")
             gain = 1.0 / level
-        self.removed_delay = (tau0 + d_min) / fs_file
-        self.gain = gain
+        return tau0, gain
 
-        # Resampling.
+    def _resample_and_index(self, ir, gain, tau0, fs_file, n_dir):
+        """Resample the aligned responses to ``fs``; set ``hrirs``, ``delay``, the
+        direction tree, ``grid_spacing`` (rad) and ``coverage_limit``."""
         frac = (Fraction(self.fs).limit_denominator(10 ** 6)
                 / Fraction(fs_file).limit_denominator(10 ** 6)).limit_denominator(5000)
         up_, down = frac.numerator, frac.denominator
@@ -491,3 +502,37 @@ class SofaHead:
     def __repr__(self) -> str:
         return (f"SofaHead({self.path.name!r}, {self.convention}, M={self.directions.n}, "
                 f"N={self.n_mics}, fs={self.fs:g}, interpolation={self.interpolation!r})")
+
+
+def _apply_data_delay(ir: np.ndarray, ir_delay: np.ndarray):
+    """Apply Data.Delay as shifts (integer, or fractional in the frequency domain).
+
+    Parameters
+    ----------
+    ir : ndarray, shape (M, R, L)
+    ir_delay : ndarray, shape (M, R)
+        Delays, samples.
+
+    Returns
+    -------
+    ir : ndarray, shape (M, R, L')
+        Every response delayed by ``ir_delay - d_min``.
+    d_min : float
+        ``floor(min(ir_delay))``, the delay not applied, samples.
+    """
+    d_min = float(np.floor(ir_delay.min()))
+    rel_d = ir_delay - d_min
+    if np.any(rel_d > 0):
+        n_new = ir.shape[-1] + int(math.ceil(rel_d.max()))
+        if np.allclose(rel_d, np.round(rel_d)):
+            out = np.zeros(ir.shape[:2] + (n_new,))
+            for (mi, ri), k in np.ndenumerate(np.round(rel_d).astype(int)):
+                out[mi, ri, k:k + ir.shape[-1]] = ir[mi, ri]
+        else:
+            nfft = 2 * n_new
+            spec = np.fft.rfft(ir, nfft, axis=-1)
+            fk = np.fft.rfftfreq(nfft)
+            spec *= np.exp(-2j * np.pi * fk * rel_d[..., None])
+            out = np.fft.irfft(spec, nfft, axis=-1)[..., :n_new]
+        ir = out
+    return ir, d_min
