@@ -220,6 +220,19 @@ def _wng_sentence(design: pd.DataFrame, method_params: dict) -> str:
 
 
 def _comparison_markdown(result, summary, ptab, cl, design) -> str:
+    """``paper_comparison.md``: the claims, the fwSegSNR tables beside the study's, the
+    directivity index, the separation diagnostic and the list of files."""
+    lines = _comparison_intro(result, cl)
+    lines += _comparison_fwseg_tables(result, summary, ptab)
+    if design is not None:
+        lines += _comparison_di_section(design, result.plan.method_params)
+    lines += _comparison_separation_section(result.scenes)
+    lines += _comparison_files_section()
+    return "\n".join(lines)
+
+
+def _comparison_intro(result, cl) -> list[str]:
+    """The title, what differs from the study, the run, and the claims table."""
     info = result.info
     lines = ["# Comparison with Barfuss et al., HSCMA 2017", "",
              "Our simulation differs from the study in its physics and material, so "
@@ -243,6 +256,12 @@ def _comparison_markdown(result, summary, ptab, cl, design) -> str:
     for c in cl:
         mark = {True: "yes", False: "**no**", None: "n/a"}[c["reproduced"]]
         lines.append(f"| {c['claim']} | {mark} | {c['evidence']} |")
+    return lines
+
+
+def _comparison_fwseg_tables(result, summary, ptab) -> list[str]:
+    """One fwSegSNR table per interferer polar angle, ours beside the study's values."""
+    lines = []
     reps = int(summary.attrs.get("repetitions", 1))
     lines += ["", "## fwSegSNR / dB: ours vs the study", "",
               "Study values read from its bar figure (theta_int = 73 deg there is 73.3 deg "
@@ -273,28 +292,39 @@ def _comparison_markdown(result, summary, ptab, cl, design) -> str:
                       _fmt(m[f"paper_{c}_gain_db"], 2)]
         lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
-    if design is not None:
-        lk = design.attrs.get("look_deg", (90.0, 90.0))
-        lines += ["## Directivity index (look azimuth "
-                  f"{lk[0]:g} deg, theta {lk[1]:g} deg), 300..5000 Hz", "",
-                  "| design | study | ours |", "| --- | --- | --- |"]
-        f = design.freq_hz.to_numpy()
-        for dim in ("1d", "2d"):
-            if f"di_{dim}_db" in design:
-                d = design[f"di_{dim}_db"].to_numpy()
-                ours = (f"max {d.max():.1f} dB at {f[np.argmax(d)]:.0f} Hz, min {d.min():.1f} dB "
-                        f"at {f[np.argmin(d)]:.0f} Hz; ")
-                if dim == "1d":
-                    low = (f >= 300) & (f < 1000)
-                    ours += (f"largest below 1 kHz {d[low].max():.1f} dB at "
-                             f"{f[low][np.argmax(d[low])]:.0f} Hz; below 0 dB in "
-                             f"{100 * np.mean(d[(f >= 400) & (f <= 3400)] < 0):.0f} % of "
-                             "400..3400 Hz")
-                else:
-                    ours += f"above 11 dB in {100 * np.mean(d > 11):.0f} % of the band"
-                lines.append(f"| {dim.upper().replace('D', '-D')} | {PAPER_DI[dim]} | {ours} |")
-        lines += ["", _wng_sentence(design, result.plan.method_params), ""]
-    sep = _separation_table(result.scenes)
+    return lines
+
+
+def _comparison_di_section(design, method_params) -> list[str]:
+    """The directivity-index table against the study's, and the WNG sentence."""
+    lines = []
+    lk = design.attrs.get("look_deg", (90.0, 90.0))
+    lines += ["## Directivity index (look azimuth "
+              f"{lk[0]:g} deg, theta {lk[1]:g} deg), 300..5000 Hz", "",
+              "| design | study | ours |", "| --- | --- | --- |"]
+    f = design.freq_hz.to_numpy()
+    for dim in ("1d", "2d"):
+        if f"di_{dim}_db" in design:
+            d = design[f"di_{dim}_db"].to_numpy()
+            ours = (f"max {d.max():.1f} dB at {f[np.argmax(d)]:.0f} Hz, min {d.min():.1f} dB "
+                    f"at {f[np.argmin(d)]:.0f} Hz; ")
+            if dim == "1d":
+                low = (f >= 300) & (f < 1000)
+                ours += (f"largest below 1 kHz {d[low].max():.1f} dB at "
+                         f"{f[low][np.argmax(d[low])]:.0f} Hz; below 0 dB in "
+                         f"{100 * np.mean(d[(f >= 400) & (f <= 3400)] < 0):.0f} % of "
+                         "400..3400 Hz")
+            else:
+                ours += f"above 11 dB in {100 * np.mean(d > 11):.0f} % of the band"
+            lines.append(f"| {dim.upper().replace('D', '-D')} | {PAPER_DI[dim]} | {ours} |")
+    lines += ["", _wng_sentence(design, method_params), ""]
+    return lines
+
+
+def _comparison_separation_section(scenes) -> list[str]:
+    """The gain by target-interferer azimuth separation (empty without both RLSFI)."""
+    lines = []
+    sep = _separation_table(scenes)
     if sep is not None:
         lines += ["## Diagnostic: gain vs target-interferer azimuth separation", "",
                   "Mean gain over the output of the input (dB) by |interferer azimuth - target "
@@ -308,16 +338,20 @@ def _comparison_markdown(result, summary, ptab, cl, design) -> str:
             lines.append(f"| {r.theta_int_deg:g} | {r.separation_deg:g} | {r.g1:+.2f} | "
                          f"{r.g2:+.2f} | {int(r.n)} |")
         lines.append("")
-    lines += ["Files: `fwsegsnr.csv`, `gains.csv`, `fwsegsnr.md`, `fwsegsnr.png`, "
-              "`design_wng_di.csv`, "
-              "`design_wng_di.png`, `results.csv`, `results.parquet`.", "",
-              "Source directivity and the room (in `reports/`): the study's variants side by "
-              "side, omni, cardioid and loudspeaker sources, anechoic, the study, with each "
-              "source's DRR and C50 at the head, in [lab_variants.md](lab_variants.md) "
-              "(`python -m sim.study.variants`); room volume, T60 and directivity against "
-              "the study's levels in [lab_sensitivity.md](lab_sensitivity.md) "
-              "(`python -m sim.batch.sensitivity`).", ""]
-    return "\n".join(lines)
+    return lines
+
+
+def _comparison_files_section() -> list[str]:
+    """The files of the report and where the lab variants and sensitivity live."""
+    return ["Files: `fwsegsnr.csv`, `gains.csv`, `fwsegsnr.md`, `fwsegsnr.png`, "
+            "`design_wng_di.csv`, "
+            "`design_wng_di.png`, `results.csv`, `results.parquet`.", "",
+            "Source directivity and the room (in `reports/`): the study's variants side by "
+            "side, omni, cardioid and loudspeaker sources, anechoic, the study, with each "
+            "source's DRR and C50 at the head, in [lab_variants.md](lab_variants.md) "
+            "(`python -m sim.study.variants`); room volume, T60 and directivity against "
+            "the study's levels in [lab_sensitivity.md](lab_sensitivity.md) "
+            "(`python -m sim.batch.sensitivity`).", ""]
 
 
 def _separation_table(scenes: pd.DataFrame) -> pd.DataFrame | None:
@@ -340,8 +374,27 @@ def write_report(result, out_dir) -> list[Path]:
     methods = result.plan.methods
     summary = summary_table(result.scenes, methods, result.plan.metrics)
     gains = gains_table(result.scenes, methods)
-    files = []
+    files = _write_score_tables(result, out, methods, summary, gains)
+    design, design_files = _write_design_curves(result, out, methods)
+    files += design_files
+    if "asr" in result.plan.metrics:
+        files += _write_asr(result, out, methods)
+    files += _write_results(result, out)
+    cl = claims(summary, design, result.scenes)
+    ptab = paper_table(summary, gains) if {"rlsfi_1d_db", "rlsfi_2d_db"} <= set(summary) else None
+    if ptab is not None:
+        p = out / "paper_comparison.md"
+        p.write_text(_comparison_markdown(result, summary, ptab, cl, design))
+        files.append(p)
+    files += _write_run_info(result, out, cl)
+    files += write_study_page(result, out, files)
+    return files
 
+
+def _write_score_tables(result, out, methods, summary, gains) -> list[Path]:
+    """``fwsegsnr.csv/.md/.png``, ``gains.csv``, and ``ranking.md`` / ``metrics.md``
+    where the methods or metrics go beyond the study's."""
+    files = []
     p = out / "fwsegsnr.csv"
     summary.drop(columns=["n_interferer_positions"]).to_csv(p, index=False, float_format="%.4f")
     files.append(p)
@@ -364,7 +417,13 @@ def write_report(result, out_dir) -> list[Path]:
         p.write_text(metrics_markdown(
             metric_table(result.scenes, methods, result.plan.metrics), result.plan.metrics))
         files.append(p)
+    return files
 
+
+def _write_design_curves(result, out, methods):
+    """``design_wng_di.csv/.png``; returns the design table (None without design curves)
+    and the paths written."""
+    files = []
     design = None
     try:
         design = design_table(result)
@@ -377,36 +436,44 @@ def write_report(result, out_dir) -> list[Path]:
         p = out / "design_wng_di.png"
         _design_figure(design, methods, p, design.attrs["look_deg"])
         files.append(p)
+    return design, files
 
-    if "asr" in result.plan.metrics:
-        table = asr_table(result.scenes, methods)
-        p = out / "asr.csv"
-        table.to_csv(p, index=False, float_format="%.6f")
-        files.append(p)
-        diffs = asr_differences(result.scenes, methods)
-        p = out / "asr_differences.csv"
-        diffs.to_csv(p, index=False, float_format="%.6f")
-        files.append(p)
-        p = out / "asr.md"
-        p.write_text(asr_markdown(table, methods, diffs))
-        files.append(p)
-        p = out / "asr.png"
-        asr_figure(table, methods, p, f"Speech recognition, scenario {result.plan.name}")
-        files.append(p)
 
+def _write_asr(result, out, methods) -> list[Path]:
+    """``asr.csv``, ``asr_differences.csv``, ``asr.md`` and ``asr.png``."""
+    files = []
+    table = asr_table(result.scenes, methods)
+    p = out / "asr.csv"
+    table.to_csv(p, index=False, float_format="%.6f")
+    files.append(p)
+    diffs = asr_differences(result.scenes, methods)
+    p = out / "asr_differences.csv"
+    diffs.to_csv(p, index=False, float_format="%.6f")
+    files.append(p)
+    p = out / "asr.md"
+    p.write_text(asr_markdown(table, methods, diffs))
+    files.append(p)
+    p = out / "asr.png"
+    asr_figure(table, methods, p, f"Speech recognition, scenario {result.plan.name}")
+    files.append(p)
+    return files
+
+
+def _write_results(result, out) -> list[Path]:
+    """The per-scene results as ``results.csv`` and ``results.parquet``."""
+    files = []
     p = out / "results.csv"
     result.scenes.to_csv(p, index=False, float_format="%.6f")
     files.append(p)
     p = out / "results.parquet"
     result.scenes.to_parquet(p, index=False)
     files.append(p)
+    return files
 
-    cl = claims(summary, design, result.scenes)
-    ptab = paper_table(summary, gains) if {"rlsfi_1d_db", "rlsfi_2d_db"} <= set(summary) else None
-    if ptab is not None:
-        p = out / "paper_comparison.md"
-        p.write_text(_comparison_markdown(result, summary, ptab, cl, design))
-        files.append(p)
+
+def _write_run_info(result, out, cl) -> list[Path]:
+    """``run_info.json`` (reproducible) and ``run_timings.json`` (varies per run)."""
+    files = []
     # run_info.json is a pure function of the scenario and the code (a committed report
     # stays unchanged by a rerun); what varies from run to run -- the timings and the
     # cache statistics -- goes to run_timings.json, which git ignores.
@@ -422,5 +489,4 @@ def write_report(result, out_dir) -> list[Path]:
     p.write_text(json.dumps({"timings_s": result.timings, "cache": cache}, indent=2,
                             default=str))
     files.append(p)
-    files += write_study_page(result, out, files)
     return files
