@@ -161,24 +161,8 @@ class HeadRoom:
                  n_tail_directions=1024, tail_method="covariance",
                  ism_highpass=False):
         self.head = head
-        self.ism_highpass = bool(ism_highpass)
-        self.fs = sampling_rate(fs, whole=True)
-        if self.fs < MIN_FS_HZ:
-            raise ValueError(f"fs = {self.fs} Hz is too low for the room model (its octave "
-                             f"bands start at 125 Hz); pass fs >= {MIN_FS_HZ} Hz")
-        if mode not in _MODES:
-            raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
-        self.mode = mode
-        if tail_method not in ("covariance", "directions"):
-            raise ValueError(f"tail_method must be 'covariance' or 'directions', got {tail_method!r}")
-        self.tail_method = tail_method
-        if not (np.isfinite(c) and c > 0):
-            raise ValueError(f"c (speed of sound) must be positive, got {c!r}")
-        self.c = float(c)
-        self.seed = int(seed)
-        self.air_absorption = bool(air_absorption)
-        self.n_tail_directions = int(n_tail_directions)
-
+        self._init_options(ism_highpass, fs, mode, tail_method, c, seed, air_absorption,
+                           n_tail_directions)
         pos = np.asarray(head.mic_positions, dtype=float)
         self.head_radius = float(getattr(head, "radius", np.max(np.linalg.norm(pos, axis=1))))
 
@@ -198,6 +182,41 @@ class HeadRoom:
         self.octave_bands = np.asarray(self.filter_bank.centers, dtype=float)
 
         # -- materials -----------------------------------------------------------
+        self._init_materials(t60, absorption, scattering)
+        # -- head pose -------------------------------------------------------------
+        self._init_pose(head_position, head_rotation)
+        # -- orders, lengths ---------------------------------------------------------
+        self._init_lengths(max_order, rir_length_s)
+        self._check_memory()
+        self._init_ray_tracing(ray_tracing_params)
+        # memoised, pose-independent results, shared with the posed() copies
+        self._shared: dict = {}
+
+    def _init_options(self, ism_highpass, fs, mode, tail_method, c, seed, air_absorption,
+                      n_tail_directions):
+        """Check and set the sampling rate, mode, tail method, speed of sound and seed."""
+        self.ism_highpass = bool(ism_highpass)
+        self.fs = sampling_rate(fs, whole=True)
+        if self.fs < MIN_FS_HZ:
+            raise ValueError(f"fs = {self.fs} Hz is too low for the room model (its octave "
+                             f"bands start at 125 Hz); pass fs >= {MIN_FS_HZ} Hz")
+        if mode not in _MODES:
+            raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
+        self.mode = mode
+        if tail_method not in ("covariance", "directions"):
+            raise ValueError(f"tail_method must be 'covariance' or 'directions', got {tail_method!r}")
+        self.tail_method = tail_method
+        if not (np.isfinite(c) and c > 0):
+            raise ValueError(f"c (speed of sound) must be positive, got {c!r}")
+        self.c = float(c)
+        self.seed = int(seed)
+        self.air_absorption = bool(air_absorption)
+        self.n_tail_directions = int(n_tail_directions)
+
+    def _init_materials(self, t60, absorption, scattering):
+        """The walls' materials from a target T60 (:func:`absorption_for_t60`) or given
+        absorption; sets ``t60_target``, ``materials`` and ``absorption`` per band."""
+        mode = self.mode
         self._sabine_order = None
         if t60 is not None and absorption is not None:
             raise ValueError("give either t60 or absorption, not both")
@@ -215,7 +234,8 @@ class HeadRoom:
         self.absorption = {w: band_coeffs(m.energy_absorption, self.filter_bank)
                            for w, m in self.materials.items()}
 
-        # -- head pose -------------------------------------------------------------
+    def _init_pose(self, head_position, head_rotation):
+        """Check and set the head centre, m (clear of the walls), and its rotation."""
         if head_position is None:
             if self._mesh is None and tuple(self.dimensions) == DEFAULT_DIMENSIONS:
                 head_position = DEFAULT_HEAD_POSITION
@@ -229,7 +249,9 @@ class HeadRoom:
             raise ValueError("head_rotation must be a 3x3 rotation matrix (orthonormal, det +1)")
         self.head_rotation = R
 
-        # -- orders, lengths ---------------------------------------------------------
+    def _init_lengths(self, max_order, rir_length_s):
+        """The image-source order, the FFT sizes and the RIR length, s and samples."""
+        mode = self.mode
         if max_order is not None and (int(max_order) != max_order or max_order < 0):
             raise ValueError(f"max_order must be a non-negative integer, got {max_order!r}")
         if mode == "anechoic":
@@ -262,8 +284,9 @@ class HeadRoom:
             # c T / L_min + 1 arrive after the RIR ends.
             self.max_order = int(math.ceil(self.c * self.rir_length_s
                                            / float(np.min(self._bbox_dims())))) + 1
-        self._check_memory()
 
+    def _init_ray_tracing(self, ray_tracing_params):
+        """pyroomacoustics' ray-tracing parameters: ours, updated by the known keys given."""
         rt = dict(receiver_radius=0.5, energy_thres=1e-7,
                   time_thres=self.rir_length_s + 0.05, hist_bin_size=0.004)
         if ray_tracing_params:
@@ -273,8 +296,6 @@ class HeadRoom:
                 raise ValueError(f"ray_tracing_params: unknown keys {sorted(unknown)}")
             rt.update(ray_tracing_params)
         self.ray_tracing_params = rt
-        # memoised, pose-independent results, shared with the posed() copies
-        self._shared: dict = {}
 
     def _check_memory(self):
         """Refuse an image-source order or an RIR length whose arrays cannot fit."""
