@@ -267,7 +267,6 @@ def _ipm_pd(ch, tol, max_iter):
     does not converge (many nearly dependent active constraints), :func:`_ipm` runs.
     """
     F, I = ch.C.shape[:2]
-    K, N = ch.g.shape[1:]
     tiny = np.finfo(float).tiny
     ig = 1.0 / ch.gamma
     mu0 = np.repeat(np.maximum(np.mean(ch.lam, axis=1), tiny)[:, None], I, axis=1)
@@ -288,43 +287,8 @@ def _ipm_pd(ch, tol, max_iter):
             break
         iters[act] += 1
         sub = ch.take(act)
-        mu_a, s_a, X_a, W_a, rp_a = mu[act], s[act], X[act], W[act], rp[act]
-        fa = act.size
-        fac = sub.factor(mu_a)
-        Ub, Ubh = sub.constraint_basis(fac)
-        Smu = np.einsum("ik,fi,il->fkl", sub.V, mu_a, sub.V)
-        rd = sub.S[None] @ X_a @ np.swapaxes(sub.A, 1, 2) + Smu @ X_a - sub.g   # H x - g
-        Yv = sub.V[None, :, :, None] * W_a[:, :, None, :]                       # y_i
-        Yf = np.swapaxes(sub.fh(fac, Yv).reshape(fa, I, K * N), 1, 2)
-        Yp = Yf - Ub @ (Ubh @ Yf)                                    # (I - Pi) F^H y_i
-        M = 2.0 * (np.conj(np.swapaxes(Yf, 1, 2)) @ Yp).real
-        Jt = np.eye(I)[None] + M * (mu_a / s_a)[:, None, :]
-
-        def direction(rc):
-            # Newton direction for the complementarity residual rc = mu s - target
-            coef = (rc + mu_a * rp_a) / s_a
-            q = -rd + np.einsum("fi,fikn->fkn", coef, Yv)
-            qf = sub.fh(fac, q[:, None])[:, 0].reshape(fa, K * N)
-            qp = qf - (Ub @ (Ubh @ qf[:, :, None]))[:, :, 0]
-            rhs = np.einsum("fmi,fm->fi", np.conj(Yf), qp).real
-            t = np.linalg.solve(Jt, rhs[:, :, None])[:, :, 0]
-            uw = qp - np.einsum("fmi,fi->fm", Yp, 2 * mu_a / s_a * t)
-            ds = rp_a - 2 * t
-            return sub.f(fac, uw.reshape(fa, K, N)), ds, (-rc - mu_a * ds) / s_a
-
-        def max_step(ds, dmu):
-            with np.errstate(divide="ignore", invalid="ignore"):
-                r1 = np.where(ds < 0, -s_a / ds, np.inf).min(axis=1)
-                r2 = np.where(dmu < 0, -mu_a / dmu, np.inf).min(axis=1)
-            return np.minimum(1.0, np.minimum(r1, r2))
-
-        # predictor (affine), then Mehrotra's centring and second-order correction
-        _, ds, dmu = direction(mu_a * s_a)
-        a_aff = max_step(ds, dmu)
-        g_aff = np.sum((mu_a + a_aff[:, None] * dmu) * (s_a + a_aff[:, None] * ds), axis=1)
-        tau = (g_aff / np.maximum(gap[act], tiny)) ** 3 * gap[act] / I
-        dX, ds2, dmu2 = direction(mu_a * s_a + ds * dmu - tau[:, None])
-        alpha = 0.99 * max_step(ds2, dmu2)
+        mu_a, s_a, X_a = mu[act], s[act], X[act]
+        dX, ds2, dmu2, alpha = _pd_step(sub, mu_a, s_a, X_a, W[act], rp[act], gap[act])
         X[act] = X_a + alpha[:, None, None] * dX
         s[act] = s_a + alpha[:, None] * ds2
         mu[act] = mu_a + alpha[:, None] * dmu2
@@ -338,6 +302,59 @@ def _ipm_pd(ch, tol, max_iter):
     # converged: gap below tol f and every ||w_i||^2 within 1e-10 / gamma of its slack,
     # i.e. the WNG bound holds to 4e-10 dB
     return X, W, mu, done & ~failed, iters
+
+
+def _pd_step(sub, mu_a, s_a, X_a, W_a, rp_a, gap_a):
+    """One Mehrotra predictor-corrector step of :func:`_ipm_pd` on the active chunk
+    ``sub``: multipliers ``mu_a`` and slacks ``s_a`` (fa, I), coefficients ``X_a``
+    (fa, K, N), prototype weights ``W_a`` (fa, I, N), primal residuals ``rp_a`` (fa, I)
+    and gaps ``gap_a`` (fa,).
+
+    Returns the direction ``(dX, ds, dmu)`` and the step length ``alpha`` (fa,),
+    0.99 of the largest that keeps ``s`` and ``mu`` positive.
+    """
+    I = sub.C.shape[1]
+    K, N = sub.g.shape[1:]
+    tiny = np.finfo(float).tiny
+    fa = mu_a.shape[0]
+    fac = sub.factor(mu_a)
+    Ub, Ubh = sub.constraint_basis(fac)
+    Smu = np.einsum("ik,fi,il->fkl", sub.V, mu_a, sub.V)
+    rd = sub.S[None] @ X_a @ np.swapaxes(sub.A, 1, 2) + Smu @ X_a - sub.g   # H x - g
+    Yv = sub.V[None, :, :, None] * W_a[:, :, None, :]                       # y_i
+    Yf = np.swapaxes(sub.fh(fac, Yv).reshape(fa, I, K * N), 1, 2)
+    Yp = Yf - Ub @ (Ubh @ Yf)                                    # (I - Pi) F^H y_i
+    M = 2.0 * (np.conj(np.swapaxes(Yf, 1, 2)) @ Yp).real
+    Jt = np.eye(I)[None] + M * (mu_a / s_a)[:, None, :]
+
+    def direction(rc):
+        # Newton direction for the complementarity residual rc = mu s - target
+        coef = (rc + mu_a * rp_a) / s_a
+        q = -rd + np.einsum("fi,fikn->fkn", coef, Yv)
+        qf = sub.fh(fac, q[:, None])[:, 0].reshape(fa, K * N)
+        qp = qf - (Ub @ (Ubh @ qf[:, :, None]))[:, :, 0]
+        rhs = np.einsum("fmi,fm->fi", np.conj(Yf), qp).real
+        t = np.linalg.solve(Jt, rhs[:, :, None])[:, :, 0]
+        uw = qp - np.einsum("fmi,fi->fm", Yp, 2 * mu_a / s_a * t)
+        ds = rp_a - 2 * t
+        return sub.f(fac, uw.reshape(fa, K, N)), ds, (-rc - mu_a * ds) / s_a
+
+    # predictor (affine), then Mehrotra's centring and second-order correction
+    _, ds, dmu = direction(mu_a * s_a)
+    a_aff = _max_step(s_a, mu_a, ds, dmu)
+    g_aff = np.sum((mu_a + a_aff[:, None] * dmu) * (s_a + a_aff[:, None] * ds), axis=1)
+    tau = (g_aff / np.maximum(gap_a, tiny)) ** 3 * gap_a / I
+    dX, ds2, dmu2 = direction(mu_a * s_a + ds * dmu - tau[:, None])
+    alpha = 0.99 * _max_step(s_a, mu_a, ds2, dmu2)
+    return dX, ds2, dmu2, alpha
+
+
+def _max_step(s_a, mu_a, ds, dmu):
+    """The largest step <= 1 along ``(ds, dmu)`` that keeps every ``s`` and ``mu`` >= 0."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r1 = np.where(ds < 0, -s_a / ds, np.inf).min(axis=1)
+        r2 = np.where(dmu < 0, -mu_a / dmu, np.inf).min(axis=1)
+    return np.minimum(1.0, np.minimum(r1, r2))
 
 
 def _max_wng(ch):
@@ -465,6 +482,34 @@ def solve_rlsfip(G, B, D, V, wng_db=-20.0, solver="fast", tol=1e-11, max_iter=80
         where no polynomial met every bound and the minimum-norm distortionless
         polynomial was used), ``iterations`` (F,), ``status`` (cvxpy) and ``time_s``.
     """
+    G, B, D, V = _checked_inputs(G, B, D, V, wng_db, solver)
+    F, I = G.shape[0], V.shape[0]
+    gamma = 10.0 ** (float(wng_db) / 10.0)
+    t0 = time.perf_counter()
+    A = gram(G) if A is None else A
+    C = prototype_rhs(G, B)
+    bb = float(np.sum(B ** 2))
+    status = None
+    if solver == "fast":
+        X, W, mu, feas, iters = _solve_fast(A, C, D, V, gamma, bb, tol, max_iter, block, rcond)
+        obj = quad_objective(A, C, bb, W)
+    elif solver == "direct":
+        X, W, mu_u, feas = solve_direct(A, C, D, V, gamma)
+        mu = np.repeat(mu_u[:, None], I, axis=1)
+        obj = quad_objective(A, C, bb, W)
+        iters = np.zeros(F, int)
+    else:
+        X, W, obj, status = _solve_cvxpy(A, C, D, V, gamma, bb, tol)
+        mu = np.full((F, I), np.nan)
+        feas = np.ones(F, bool)
+        iters = np.zeros(F, int)
+    return X, dict(W=W, mu=mu, objective=obj, feasible=feas, iterations=iters,
+                   status=status, time_s=time.perf_counter() - t0)
+
+
+def _checked_inputs(G, B, D, V, wng_db, solver):
+    """Refuse an unknown solver, a non-finite bound, mismatched shapes, or prototypes
+    that do not determine the polynomial; returns ``G, B, D, V`` as arrays."""
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; choose one of {SOLVERS}")
     if not np.isfinite(wng_db):
@@ -485,30 +530,19 @@ def solve_rlsfip(G, B, D, V, wng_db=-20.0, solver="fast", tol=1e-11, max_iter=80
         raise ValueError(f"{I} prototypes give more distortionless constraints than the "
                          f"{K * N} unknowns of a polynomial with {K} terms on {N} "
                          f"microphones: pass fewer prototypes or a higher order")
-    gamma = 10.0 ** (float(wng_db) / 10.0)
-    t0 = time.perf_counter()
-    A = gram(G) if A is None else A
-    C = prototype_rhs(G, B)
-    bb = float(np.sum(B ** 2))
-    status = None
-    if solver == "fast":
-        X, W, mu, feas, iters = _solve_fast(A, C, D, V, gamma, bb, tol, max_iter, block, rcond)
-        obj = quad_objective(A, C, bb, W)
-    elif solver == "direct":
-        X, W, mu_u, feas = solve_direct(A, C, D, V, gamma)
-        mu = np.repeat(mu_u[:, None], I, axis=1)
-        obj = quad_objective(A, C, bb, W)
-        iters = np.zeros(F, int)
-    else:
-        X = np.empty((F, K, N), complex)
-        obj = np.empty(F)
-        status = []
-        for f in range(F):
-            X[f], st, obj[f] = _cvxpy_one(A[f], C[f], D[f], V, gamma, bb, tol)
-            status.append(st)
-        W = np.einsum("ik,fkn->fin", V, X)
-        mu = np.full((F, I), np.nan)
-        feas = np.ones(F, bool)
-        iters = np.zeros(F, int)
-    return X, dict(W=W, mu=mu, objective=obj, feasible=feas, iterations=iters,
-                   status=status, time_s=time.perf_counter() - t0)
+    return G, B, D, V
+
+
+def _solve_cvxpy(A, C, D, V, gamma, bb, tol):
+    """Every frequency with cvxpy/Clarabel (:func:`_cvxpy_one`); returns
+    ``X`` (F, K, N), ``W`` (F, I, N), the objective (F,) and the solver statuses."""
+    F, N = C.shape[0], C.shape[2]
+    K = V.shape[1]
+    X = np.empty((F, K, N), complex)
+    obj = np.empty(F)
+    status = []
+    for f in range(F):
+        X[f], st, obj[f] = _cvxpy_one(A[f], C[f], D[f], V, gamma, bb, tol)
+        status.append(st)
+    W = np.einsum("ik,fkn->fin", V, X)
+    return X, W, obj, status
