@@ -1,8 +1,91 @@
 """Frequency-weighted segmental SNR (Hu & Loizou 2008, eq. (8)), a faithful,
 vectorised transcription of Loizou's reference MATLAB code ``comp_fwseg.m``.
 
-All signals are 1-D real arrays of samples (wav-like, ``|x| <= 1``, see
-:func:`fwsegsnr`); sampling rates are in Hz; scores in dB are plain floats.
+All signals are 1-D real arrays of samples (wav-like, ``|x| <= 1``, see *Scale*
+below); sampling rates are in Hz; scores in dB are plain floats.
+
+What is computed
+----------------
+:func:`fwsegsnr` (verified line by line against the public copy of
+``comp_fwseg.m``, Loizou 2006, rev. 10/09/2006, e.g. GitHub
+MaryamHoss/UBESD/comp_fwseg.m, and cross-read against the pysepm port
+``pysepm/qualityMeasures.py::fwSNRseg``, schmiph2/pysepm):
+
+1. Both signals are truncated to ``len = min(T1, T2)`` and MATLAB ``eps``
+   (2.2204e-16) is added to every sample of both (``data(1:len)+eps``).
+   Different lengths are therefore *not* an error: trailing samples of the
+   longer signal are ignored.
+2. ``winlength = round(30*fs/1000)`` (MATLAB round, halves away from zero),
+   ``skiprate = floor(winlength/4)``, ``max_freq = fs/2``, 25 bands,
+   ``n_fft = 2^nextpow2(2*winlength)``, ``n_fftby2 = n_fft/2``, ``gamma = 0.2``.
+3. Gaussian critical-band filters, for j = 0..n_fftby2-1,
+   ``exp(-11*((j - floor(f0))/bw)^2 + log(70) - log(bandwidth_i))`` with
+   ``f0 = cent_freq_i/max_freq*n_fftby2`` and ``bw = bandwidth_i/max_freq*n_fftby2``,
+   set to 0 where not above ``exp(-30/(2*2.303))``. The band table ends at
+   3597.63 Hz (+346 Hz), whatever ``fs``.
+4. ``num_frames = len/skiprate - winlength/skiprate`` (floating point), and
+   ``for frame = 1:num_frames`` runs ``floor(num_frames)`` frames starting at
+   samples ``0, skiprate, 2*skiprate, ...``. This is one frame fewer than
+   the complete frames available: the last complete frame is never used.
+5. Window ``0.5*(1 - cos(2*pi*(1:winlength)/(winlength+1)))`` (a Hann window
+   without zero end points). Per frame: *magnitude* spectra
+   ``abs(fft(frame.*window, n_fft))``, each divided by its sum over the
+   bins 0..n_fftby2-1 (DC up to but excluding Nyquist) -- unit area.
+6. Band energies ``X_j = sum_k spec(k)*crit_filter(j,k)`` (of magnitudes,
+   not powers); ``error_j = max((X_j - Xhat_j)^2, eps)``;
+   ``W_j = X_j^0.2``; ``SNR_j = 10*log10(X_j^2/error_j)``.
+7. Frame value ``sum_j W_j*SNR_j / sum_j W_j``, then clamped to [-10, 35] dB
+   **per frame, after the weighted average** (``min(max(fwSNR,-10),35)``);
+   individual bands are not clamped. MATLAB's ``max`` ignores NaN, so a NaN
+   frame becomes -10; this is reproduced. Result: the plain mean over frames.
+
+Low sampling rates: the band table is fixed, so for fs below about 6.75 kHz
+the top filters lie wholly above Nyquist and are all-zero; their energy is
+0, ``W*SNR = 0*(-Inf) = NaN``, and MATLAB's NaN-ignoring ``max`` maps every
+frame to -10 dB. This is reproduced (with a ``RuntimeWarning``): use
+fs >= 8 kHz.
+
+The articulation-index weight table ``W`` and the 13-band option
+(``USE_25=0``) present in the MATLAB file are dead code there and are not
+used here.
+
+Paper versus code. Eq. (8) of Hu & Loizou writes
+``(10/M) sum_m [sum_j W(j,m) log10(|X(j,m)|^2/(|X(j,m)|-|Xhat(j,m)|)^2)]
+/ sum_j W(j,m)`` with ``W = |X|^gamma``, ``gamma = 0.2``, K = 25 bands and
+spectra normalised to unit area. The code adds what the equation does not
+show: the ``eps`` added to the signals, the ``eps`` floor on the squared
+error (so a band that matches exactly contributes ``10*log10(X^2/eps)``,
+some 100 dB, before the frame clamp), the [-10, 35] dB clamp applied to each
+frame's weighted value, and the frame count of step 4. The code (not the
+printed equation) is followed throughout. (The paper text could not be
+retrieved here; the equation is quoted from its commonly cited form.)
+
+Consequences of the definition (tested in ``tests/test_metrics.py``):
+
+* Gain invariance: the per-frame unit-area normalisation makes the score
+  independent of the overall gain of either signal, as long as the signal
+  is far above the added ``eps`` (true for wav-scaled signals).
+* Polarity: magnitude spectra are insensitive to sign, so ``-reference``
+  scores the ceiling, 35 dB, not the floor.
+* Silence: a silent processed signal is ``eps`` everywhere, i.e. a DC
+  offset; its normalised spectrum is the window's main lobe near DC. Bands
+  away from DC then see ``Xhat ~ 0`` and ``SNR_j ~ 0 dB``; the two or three
+  lowest bands are strongly negative but carry little weight, so a silent
+  output scores slightly *below 0 dB* (about -0.5 to -1 dB for speech-like
+  references), not the -10 dB floor; a DC-offset output scores the same.
+* No VAD: frames in which the reference is silent are scored like any
+  other. Their "clean spectrum" is the eps-DC window spectrum, so any
+  processed residual there (noise, bleed) typically drives the frame to the
+  -10 dB floor, while an equally silent processed frame scores 35 dB.
+  Silent stretches in the reference therefore weigh heavily on the mean.
+* Scale: adding ``eps`` is not scale-free; inputs far below wav scale
+  (``|x| ~ 1e-13``) would be affected by the offset. Integer PCM is not
+  rescaled here (MATLAB's wavread would scale it to [-1, 1]).
+
+Implementation: frames are processed in blocks of 512 (one real FFT per
+block, one matrix product for the 25 band filters and the spectrum's area),
+without per-frame Python loops; see :class:`FwSegSnrReference` to reuse the
+reference analysis, or to compute in float32.
 """
 
 from __future__ import annotations
@@ -299,85 +382,8 @@ def fwsegsnr(reference, processed, fs) -> float:
 
     Notes
     -----
-    What is computed (verified line by line against the public copy of
-    ``comp_fwseg.m``, Loizou 2006, rev. 10/09/2006, e.g. GitHub
-    MaryamHoss/UBESD/comp_fwseg.m, and cross-read against the pysepm port
-    ``pysepm/qualityMeasures.py::fwSNRseg``, schmiph2/pysepm):
-
-    1. Both signals are truncated to ``len = min(T1, T2)`` and MATLAB ``eps``
-       (2.2204e-16) is added to every sample of both (``data(1:len)+eps``).
-       Different lengths are therefore *not* an error: trailing samples of the
-       longer signal are ignored.
-    2. ``winlength = round(30*fs/1000)`` (MATLAB round, halves away from zero),
-       ``skiprate = floor(winlength/4)``, ``max_freq = fs/2``, 25 bands,
-       ``n_fft = 2^nextpow2(2*winlength)``, ``n_fftby2 = n_fft/2``, ``gamma = 0.2``.
-    3. Gaussian critical-band filters, for j = 0..n_fftby2-1,
-       ``exp(-11*((j - floor(f0))/bw)^2 + log(70) - log(bandwidth_i))`` with
-       ``f0 = cent_freq_i/max_freq*n_fftby2`` and ``bw = bandwidth_i/max_freq*n_fftby2``,
-       set to 0 where not above ``exp(-30/(2*2.303))``. The band table ends at
-       3597.63 Hz (+346 Hz), whatever ``fs``.
-    4. ``num_frames = len/skiprate - winlength/skiprate`` (floating point), and
-       ``for frame = 1:num_frames`` runs ``floor(num_frames)`` frames starting at
-       samples ``0, skiprate, 2*skiprate, ...``. This is one frame fewer than
-       the complete frames available: the last complete frame is never used.
-    5. Window ``0.5*(1 - cos(2*pi*(1:winlength)/(winlength+1)))`` (a Hann window
-       without zero end points). Per frame: *magnitude* spectra
-       ``abs(fft(frame.*window, n_fft))``, each divided by its sum over the
-       bins 0..n_fftby2-1 (DC up to but excluding Nyquist) -- unit area.
-    6. Band energies ``X_j = sum_k spec(k)*crit_filter(j,k)`` (of magnitudes,
-       not powers); ``error_j = max((X_j - Xhat_j)^2, eps)``;
-       ``W_j = X_j^0.2``; ``SNR_j = 10*log10(X_j^2/error_j)``.
-    7. Frame value ``sum_j W_j*SNR_j / sum_j W_j``, then clamped to [-10, 35] dB
-       **per frame, after the weighted average** (``min(max(fwSNR,-10),35)``);
-       individual bands are not clamped. MATLAB's ``max`` ignores NaN, so a NaN
-       frame becomes -10; this is reproduced. Result: the plain mean over frames.
-
-    Low sampling rates: the band table is fixed, so for fs below about 6.75 kHz
-    the top filters lie wholly above Nyquist and are all-zero; their energy is
-    0, ``W*SNR = 0*(-Inf) = NaN``, and MATLAB's NaN-ignoring ``max`` maps every
-    frame to -10 dB. This is reproduced (with a ``RuntimeWarning``): use
-    fs >= 8 kHz.
-
-    The articulation-index weight table ``W`` and the 13-band option
-    (``USE_25=0``) present in the MATLAB file are dead code there and are not
-    used here.
-
-    Paper versus code. Eq. (8) of Hu & Loizou writes
-    ``(10/M) sum_m [sum_j W(j,m) log10(|X(j,m)|^2/(|X(j,m)|-|Xhat(j,m)|)^2)]
-    / sum_j W(j,m)`` with ``W = |X|^gamma``, ``gamma = 0.2``, K = 25 bands and
-    spectra normalised to unit area. The code adds what the equation does not
-    show: the ``eps`` added to the signals, the ``eps`` floor on the squared
-    error (so a band that matches exactly contributes ``10*log10(X^2/eps)``,
-    some 100 dB, before the frame clamp), the [-10, 35] dB clamp applied to each
-    frame's weighted value, and the frame count of step 4. The code (not the
-    printed equation) is followed throughout. (The paper text could not be
-    retrieved here; the equation is quoted from its commonly cited form.)
-
-    Consequences of the definition (tested in ``tests/test_metrics.py``):
-
-    * Gain invariance: the per-frame unit-area normalisation makes the score
-      independent of the overall gain of either signal, as long as the signal
-      is far above the added ``eps`` (true for wav-scaled signals).
-    * Polarity: magnitude spectra are insensitive to sign, so ``-reference``
-      scores the ceiling, 35 dB, not the floor.
-    * Silence: a silent processed signal is ``eps`` everywhere, i.e. a DC
-      offset; its normalised spectrum is the window's main lobe near DC. Bands
-      away from DC then see ``Xhat ~ 0`` and ``SNR_j ~ 0 dB``; the two or three
-      lowest bands are strongly negative but carry little weight, so a silent
-      output scores slightly *below 0 dB* (about -0.5 to -1 dB for speech-like
-      references), not the -10 dB floor; a DC-offset output scores the same.
-    * No VAD: frames in which the reference is silent are scored like any
-      other. Their "clean spectrum" is the eps-DC window spectrum, so any
-      processed residual there (noise, bleed) typically drives the frame to the
-      -10 dB floor, while an equally silent processed frame scores 35 dB.
-      Silent stretches in the reference therefore weigh heavily on the mean.
-    * Scale: adding ``eps`` is not scale-free; inputs far below wav scale
-      (``|x| ~ 1e-13``) would be affected by the offset. Integer PCM is not
-      rescaled here (MATLAB's wavread would scale it to [-1, 1]).
-
-    Implementation: frames are processed in blocks of 512 (one real FFT per
-    block, one matrix product for the 25 band filters and the spectrum's area),
-    without per-frame Python loops; see :class:`FwSegSnrReference` to reuse the
-    reference analysis, or to compute in float32.
+    What is computed, step by step against ``comp_fwseg.m``, where the code departs
+    from the printed equation, and the consequences of the definition: see the
+    module docstring (:mod:`sim.metrics.fwseg`).
     """
     return FwSegSnrReference(reference, fs).score(processed)
