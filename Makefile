@@ -77,9 +77,10 @@ reports-variants: $(STAMP)
 reports-sensitivity: $(STAMP) run
 	$(PY) -m sim.batch.sensitivity --report reports --full reports/results.csv
 
-# the EARS head against the old nao_like head, beside the study (full runs)
+# the EARS head against the old nao_like head, beside the study (quick runs: short
+# speech, both heads; without --quick the full study twice, about 2 x the time of make run)
 reports-heads: $(STAMP)
-	$(PY) -m sim.study.heads --out reports
+	$(PY) -m sim.study.heads --quick --out reports
 
 quick: $(STAMP)
 	$(PY) -m sim.run scenarios/two_speaker.yaml --out out/quick --quick
