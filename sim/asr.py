@@ -22,9 +22,11 @@ A sentence is six words, one per GRID slot (:data:`GRID`), case and the punctuat
 ``.,;:!?"`` ignored. The spelling "eigh" (given to flite so that it reads the letter
 name) means the letter "a" (:data:`SPELLINGS`).
 
-Scores (:class:`AsrScore`)
---------------------------
-Pooled over utterances: ``word_accuracy`` = hits / reference words, ``wer`` = (S + D + I)
+Scores (:class:`UtteranceScore`, :class:`AsrScore`)
+---------------------------------------------------
+Per utterance (:func:`utterance_scores`): keyword hits (0..2), word hits, reference
+words and errors (substitutions + deletions + insertions) of the alignment
+(:func:`jiwer.process_words`). Pooled over utterances (:func:`pool_scores`): ``word_accuracy`` = hits / reference words, ``wer`` = (S + D + I)
 / reference words (:func:`jiwer.process_words`), ``keyword_accuracy`` = fraction of the
 letters and digits that the alignment counts as hits. All three are fractions (0..1).
 """
@@ -56,15 +58,19 @@ __all__ = [
     "AsrScore",
     "GridRecogniser",
     "Utterance",
+    "UtteranceScore",
     "asr_score",
     "check_transcripts",
     "direct_path_delay",
     "grid_grammar",
     "parse_transcript",
+    "pool_scores",
     "recognise",
+    "recognise_utterances",
     "score_transcripts",
     "target_utterances",
     "transcript",
+    "utterance_scores",
 ]
 
 #: Sampling rate of pocketsphinx's US-English model, Hz.
@@ -175,11 +181,13 @@ def check_transcripts(spec) -> int:
 
 @dataclass(frozen=True)
 class Utterance:
-    """One utterance to recognise: its words and its samples ``[start, stop)``."""
+    """One utterance to recognise: its words, its samples ``[start, stop)`` and the name
+    of its audio file."""
 
     words: tuple[str, ...]
     start: int
     stop: int
+    file: str = ""
 
 
 def target_utterances(spec, fs: int, duration_s: float | None, seed: int = 0,
@@ -194,7 +202,8 @@ def target_utterances(spec, fs: int, duration_s: float | None, seed: int = 0,
         no complete utterance (pass a longer ``duration_s``).
     """
     spans = utterance_spans(spec, fs, duration_s, seed=seed, gap_s=gap_s)
-    out = [Utterance(transcript(s.path), s.start, s.stop) for s in spans if s.complete]
+    out = [Utterance(transcript(s.path), s.start, s.stop, Path(s.path).name)
+           for s in spans if s.complete]
     if not out:
         raise ValueError(f"speech spec {spec!r}: duration_s={duration_s!r} holds no complete "
                          f"utterance (the first lasts {spans[0].stop / fs:.2f} s); pass a "
@@ -310,6 +319,17 @@ def recognise(segments: Sequence[np.ndarray], fs: float, workers: int = 1
 # scores
 # =====================================================================================
 @dataclass(frozen=True)
+class UtteranceScore:
+    """One utterance's alignment counts: ``keyword_hits`` (0..2, letter and digit),
+    ``word_hits``, ``words`` (reference words) and ``errors`` (S + D + I)."""
+
+    keyword_hits: int
+    word_hits: int
+    words: int
+    errors: int
+
+
+@dataclass(frozen=True)
 class AsrScore:
     """Recognition scores pooled over utterances (fractions, 0..1; WER may exceed 1)."""
 
@@ -320,9 +340,9 @@ class AsrScore:
     n_words: int
 
 
-def score_transcripts(references: Sequence[Sequence[str]],
-                      hypotheses: Sequence[Sequence[str]]) -> AsrScore:
-    """Keyword accuracy, word accuracy and WER of recognised against reference words.
+def utterance_scores(references: Sequence[Sequence[str]],
+                     hypotheses: Sequence[Sequence[str]]) -> list[UtteranceScore]:
+    """The alignment counts of each recognised utterance against its reference.
 
     Parameters
     ----------
@@ -338,20 +358,41 @@ def score_transcripts(references: Sequence[Sequence[str]],
         raise ValueError(f"every reference must have the {len(GRID)} GRID words")
     out = jiwer.process_words([" ".join(r) for r in references],
                               [" ".join(h) for h in hypotheses])
-    kw = 0
+    scores = []
     for chunks in out.alignments:
         hit = {i for c in chunks if c.type == "equal"
                for i in range(c.ref_start_idx, c.ref_end_idx)}
-        kw += sum(i in hit for i in _KEYWORD_INDEX)
-    n_words = out.hits + out.substitutions + out.deletions
-    return AsrScore(keyword_accuracy=kw / (len(_KEYWORD_INDEX) * len(references)),
-                    word_accuracy=out.hits / n_words, wer=float(out.wer),
-                    n_utterances=len(references), n_words=int(n_words))
+        errors = sum(c.hyp_end_idx - c.hyp_start_idx if c.type == "insert"
+                     else c.ref_end_idx - c.ref_start_idx
+                     for c in chunks if c.type != "equal")
+        scores.append(UtteranceScore(keyword_hits=sum(i in hit for i in _KEYWORD_INDEX),
+                                     word_hits=len(hit), words=len(GRID), errors=errors))
+    return scores
 
 
-def asr_score(signal: np.ndarray, fs: float, utterances: Sequence[Utterance], *,
-              delay: int = 0, workers: int = 1) -> AsrScore:
-    """Recognise the utterances in a signal and score them.
+def pool_scores(scores: Sequence[UtteranceScore]) -> AsrScore:
+    """Keyword accuracy, word accuracy and WER pooled over utterances (NaN for none)."""
+    kw = sum(s.keyword_hits for s in scores)
+    words = sum(s.words for s in scores)
+    if not words:
+        nan = float("nan")
+        return AsrScore(nan, nan, nan, 0, 0)
+    return AsrScore(keyword_accuracy=kw / (len(_KEYWORD_INDEX) * len(scores)),
+                    word_accuracy=sum(s.word_hits for s in scores) / words,
+                    wer=sum(s.errors for s in scores) / words,
+                    n_utterances=len(scores), n_words=int(words))
+
+
+def score_transcripts(references: Sequence[Sequence[str]],
+                      hypotheses: Sequence[Sequence[str]]) -> AsrScore:
+    """Keyword accuracy, word accuracy and WER of recognised against reference words
+    (:func:`utterance_scores` pooled by :func:`pool_scores`)."""
+    return pool_scores(utterance_scores(references, hypotheses))
+
+
+def recognise_utterances(signal: np.ndarray, fs: float, utterances: Sequence[Utterance], *,
+                         delay: int = 0, workers: int = 1) -> list[UtteranceScore]:
+    """Recognise the utterances in a signal and score each.
 
     Parameters
     ----------
@@ -385,4 +426,11 @@ def asr_score(signal: np.ndarray, fs: float, utterances: Sequence[Utterance], *,
         raise ValueError(f"{len(late)} utterance(s) end after the signal ({x.size} samples) "
                          f"when shifted by {delay} samples; leave them out")
     segs = [x[u.start + delay:u.stop + delay] for u in utterances]
-    return score_transcripts([u.words for u in utterances], recognise(segs, fs, workers))
+    return utterance_scores([u.words for u in utterances], recognise(segs, fs, workers))
+
+
+def asr_score(signal: np.ndarray, fs: float, utterances: Sequence[Utterance], *,
+              delay: int = 0, workers: int = 1) -> AsrScore:
+    """:func:`recognise_utterances` pooled (:func:`pool_scores`); same parameters."""
+    return pool_scores(recognise_utterances(signal, fs, utterances, delay=delay,
+                                            workers=workers))

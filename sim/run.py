@@ -4,6 +4,7 @@ Usage::
 
     python -m sim.run SCENARIO [--out DIR] [--quick] [--no-progress] [--cache DIR]
                                [--workers N] [--scheduler tcp://HOST:PORT]
+                               [--repetitions R]
 
 * ``SCENARIO``: a YAML scenario with a ``study`` section (e.g.
   ``scenarios/two_speaker.yaml``). A bad scenario is reported as one clear message
@@ -18,6 +19,9 @@ Usage::
   ``$HEADROOM_CACHE_SIZE`` or 2G, least recently used entries deleted beyond it).
 * ``--workers``: local worker processes of the evaluation; ``--scheduler``: run it on
   a Dask cluster instead (:class:`sim.evaluate.executor.Executor`).
+* ``--repetitions``: run R repetitions of the grid instead of the scenario's
+  ``study.repetitions`` (1..:data:`sim.scenario.study.MAX_REPETITIONS`), e.g. a long
+  study with the metric ``asr`` whose three repetitions would not fit the time at hand.
 
 At the end a one-screen summary: the two fwSegSNR tables, the study's claims tested on
 the data, the files written and the wall time. A scenario with a ``motion`` section
@@ -37,6 +41,7 @@ from sim.cache import Cache, parse_size
 from sim.checks import writable_dir
 from sim.cli import Interrupted, Parser, run_cli
 from sim.scenario import ScenarioError, load_scenario
+from sim.scenario.study import MAX_REPETITIONS
 from sim.study.claims import claims
 from sim.study.markdown import pm
 from sim.study.engine import run_study
@@ -65,7 +70,21 @@ def _parser() -> argparse.ArgumentParser:
                    "(default 2; 1 runs in this process)")
     p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, "
                    "e.g. tcp://127.0.0.1:8786, for the evaluation (default: local processes)")
+    p.add_argument("--repetitions", type=int, default=None, metavar="R",
+                   help="repetitions of the grid, overriding study.repetitions "
+                   f"(1..{MAX_REPETITIONS}; default: the scenario's)")
     return p
+
+
+def _with_repetitions(scenario, repetitions: int | None):
+    """The scenario with ``study.repetitions`` replaced by ``--repetitions``."""
+    if repetitions is None:
+        return scenario
+    if not 1 <= repetitions <= MAX_REPETITIONS:
+        raise ValueError(f"--repetitions must be a whole number in 1..{MAX_REPETITIONS} "
+                         f"(got {repetitions})")
+    study = scenario.study.model_copy(update={"repetitions": repetitions})
+    return scenario.model_copy(update={"study": study})
 
 
 def default_out(scenario_path: Path, name: str, quick: bool) -> Path:
@@ -119,13 +138,13 @@ def summary_text(result, wall_s: float) -> str:
 
 def _asr_lines(result) -> list[str]:
     """Keyword accuracy per signal, mean over the target azimuths (metric ``asr``)."""
-    t = asr_table(result.scenes, result.plan.methods)
+    t = asr_table(result.asr_utterances, result.plan.methods, result.plan.seed)
     sigs = list(dict.fromkeys(t.signal))
     lines = ["Keyword accuracy / % (letter and digit), mean over target azimuths"]
     for theta, part in t.groupby("theta_int_deg", sort=False):
         m = part.groupby("signal", sort=False).keyword_accuracy.mean()
         lines.append(f"  theta_int = {theta:g} deg: " + ", ".join(
-            f"{s} {100 * m[s]:.1f}" for s in sigs))
+            f"{s} {100 * m[s]:.0f}" for s in sigs))
     return lines
 
 
@@ -141,6 +160,7 @@ def _main(argv=None) -> int:
         raise ScenarioError([("study", "missing: sim.run needs the study grid (a 'study' "
                               "section); use python -m sim.render for single scenes")],
                             str(path))
+    scenario = _with_repetitions(scenario, args.repetitions)
     out = Path(args.out) if args.out else default_out(path, scenario.name, args.quick)
     if args.cache is not None and args.cache.strip().lower() in {"off", "none", "0"}:
         cache = Cache(enabled=False)

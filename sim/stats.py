@@ -10,8 +10,11 @@ Which interval fits which figure:
   R seeds gives with probability 0.95 whenever the per-repetition value is close to
   normal (a mean over thousands of frames and several scenes is, by the central limit
   theorem);
-* a recognition accuracy is a proportion of keywords: Wilson's score interval
-  (:func:`proportion_interval`);
+* a recognition accuracy is a proportion of keywords, but the two keywords of an
+  utterance are not independent trials (an utterance drowned by the interferer loses
+  both): the percentile bootstrap over utterances, the cluster (:func:`cluster_interval`),
+  resamples whole utterances and keeps that correlation; Wilson's score interval
+  (:func:`proportion_interval`) holds for independent trials only;
 * a difference between two signals scored on the same material is paired: the t
   interval of the per-repetition differences (:func:`mean_interval` of them);
 * "does not change" is an equivalence test, two one-sided t tests against a stated
@@ -25,11 +28,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-__all__ = ["CONFIDENCE", "Interval", "mean_interval", "proportion_interval",
-           "equivalent", "intervals_agree"]
+__all__ = ["BOOTSTRAP_RESAMPLES", "CONFIDENCE", "Interval", "cluster_interval",
+           "mean_interval", "proportion_interval", "equivalent", "intervals_agree"]
 
 #: Confidence level of every reported interval.
 CONFIDENCE = 0.95
+#: Resamples of every bootstrap interval (:func:`cluster_interval`).
+BOOTSTRAP_RESAMPLES = 2000
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,46 @@ def proportion_interval(successes: int, trials: int,
         return Interval(float("nan"), float("nan"), float("nan"), 0)
     ci = stats.binomtest(int(successes), int(trials)).proportion_ci(confidence, "wilson")
     return Interval(successes / trials, float(ci.low), float(ci.high), int(trials))
+
+
+def _ratio(sums, counts, axis=-1):
+    return np.sum(sums, axis=axis) / np.sum(counts, axis=axis)
+
+
+def cluster_interval(sums, counts, seed: int, confidence: float = CONFIDENCE,
+                     n_resamples: int = BOOTSTRAP_RESAMPLES) -> Interval:
+    """The ratio ``sum(sums) / sum(counts)`` over independent clusters and its percentile
+    bootstrap interval, resampling whole clusters (:func:`scipy.stats.bootstrap`, paired).
+
+    Parameters
+    ----------
+    sums, counts : array_like, shape (n,)
+        Per cluster (e.g. an utterance): the summed outcomes (keyword hits, 0..2; or a
+        paired difference of hits) and the trials they count (2 keywords).
+    seed : int
+        Seed of the resampling (same seed, same interval).
+
+    Returns
+    -------
+    Interval
+        ``n`` is the number of clusters; NaN bounds for fewer than two, the estimate
+        itself as both bounds where every cluster has the same ratio.
+    """
+    s = np.asarray(sums, dtype=float).ravel()
+    c = np.asarray(counts, dtype=float).ravel()
+    if s.shape != c.shape or np.any(c <= 0):
+        raise ValueError(f"sums and counts must have one positive count per cluster, got "
+                         f"shapes {s.shape} and {c.shape}")
+    est = float(_ratio(s, c)) if s.size else float("nan")
+    if s.size < 2:
+        return Interval(est, float("nan"), float("nan"), int(s.size))
+    if np.ptp(s / c) == 0.0:
+        return Interval(est, est, est, int(s.size))
+    res = stats.bootstrap((s, c), _ratio, paired=True, vectorized=True, method="percentile",
+                          confidence_level=confidence, n_resamples=n_resamples,
+                          rng=np.random.default_rng(seed))
+    ci = res.confidence_interval
+    return Interval(est, float(ci.low), float(ci.high), int(s.size))
 
 
 def equivalent(values, margin: float, alpha: float = 1 - CONFIDENCE) -> tuple[bool, float]:

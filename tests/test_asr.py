@@ -11,15 +11,18 @@ from sim.asr import (
     GRID,
     AsrScore,
     GridRecogniser,
+    UtteranceScore,
     asr_score,
     check_transcripts,
     direct_path_delay,
     grid_grammar,
     parse_transcript,
+    pool_scores,
     recognise,
     score_transcripts,
     target_utterances,
     transcript,
+    utterance_scores,
 )
 from sim.speech import builtin_root, builtin_voices, speech_signal, utterance_spans
 
@@ -87,7 +90,7 @@ def test_target_utterances_are_where_speech_signal_puts_them():
         seg = x[u.start:u.stop]
         scale = seg[np.argmax(np.abs(seg))] / file[np.argmax(np.abs(seg))]
         np.testing.assert_allclose(seg, file * scale, rtol=0, atol=1e-12)
-        assert u.words == transcript(s.path)
+        assert u.words == transcript(s.path) and u.file == s.path.name
     with pytest.raises(ValueError, match="no complete utterance"):
         target_utterances(spec, FS, 0.5)
 
@@ -107,6 +110,12 @@ def test_scores_against_hand_counts():
     # 5 hits of 12 words; keywords: letter wrong, digit right, then both deleted
     assert s == AsrScore(keyword_accuracy=1 / 4, word_accuracy=5 / 12, wer=7 / 12,
                          n_utterances=2, n_words=12)
+    # per utterance: a deletion, a substitution and an insertion counted by hand
+    got = utterance_scores(ref, [("bin", "at", "x", "two", "now", "now"), ()])
+    assert got == [UtteranceScore(keyword_hits=1, word_hits=4, words=6, errors=3),
+                   UtteranceScore(keyword_hits=0, word_hits=0, words=6, errors=6)]
+    assert pool_scores(got) == AsrScore(1 / 4, 4 / 12, 9 / 12, 2, 12)
+    assert np.isnan(pool_scores([]).keyword_accuracy)
 
 
 def test_dry_builtin_speech_is_recognised_with_95_percent_word_accuracy():

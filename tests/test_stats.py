@@ -11,6 +11,7 @@ import yaml
 from sim.evaluate.scorer import early_response, response_measures
 from sim.stats import (
     Interval,
+    cluster_interval,
     equivalent,
     intervals_agree,
     mean_interval,
@@ -165,3 +166,76 @@ def test_repetitions_seeds_and_refusals():
     for old, bad in (("repetitions: 3", "repetitions: 0"), ("reference: image", "reference: late")):
         with pytest.raises(ScenarioError, match=bad.split(":")[0]):
             parse_scenario(yaml.safe_load(text.replace(old, bad)))
+
+
+# --------------------------------------------------------------- bootstrap by utterance
+def _keywords(rng, n):
+    """Hits (0..2) of n utterances whose two keywords fail together: an utterance is
+    masked with probability 0.3 (each keyword then hit with 0.1), else each keyword is
+    hit with 0.9; the accuracy is 0.3 * 0.1 + 0.7 * 0.9 = 0.66."""
+    p = np.where(rng.random(n) < 0.3, 0.1, 0.9)
+    return rng.binomial(2, p)
+
+
+def test_cluster_interval_holds_the_ratio_shrinks_as_root_n_and_is_seeded():
+    rng = np.random.default_rng(3)
+    k = _keywords(rng, 3200)
+    widths = []
+    for n in (200, 800, 3200):
+        iv = cluster_interval(k[:n], np.full(n, 2), seed=5)
+        assert iv.n == n and iv.low <= iv.estimate <= iv.high
+        assert iv.estimate == pytest.approx(k[:n].sum() / (2 * n))
+        widths.append(iv.high - iv.low)
+    # 4x the utterances, half the width (measured ratios 1.93 and 1.98)
+    assert widths[0] / widths[1] == pytest.approx(2, rel=0.06)
+    assert widths[1] / widths[2] == pytest.approx(2, rel=0.06)
+    # the half-width is near 1.96 standard errors of the mean of k/2 over utterances
+    # (measured 0.986 of it)
+    se = np.std(k[:800] / 2, ddof=1) / np.sqrt(800)
+    assert widths[1] / 2 == pytest.approx(1.96 * se, rel=0.04)
+    assert cluster_interval(k[:50], np.full(50, 2), seed=1) == \
+        cluster_interval(k[:50], np.full(50, 2), seed=1)
+    same = cluster_interval([2, 2, 2], [2, 2, 2], seed=0)
+    assert (same.low, same.high) == (1.0, 1.0)
+    assert np.isnan(cluster_interval([1], [2], seed=0).low)
+    with pytest.raises(ValueError, match="one positive count"):
+        cluster_interval([1, 2], [2, 0], seed=0)
+
+
+def test_cluster_interval_covers_95_percent_of_correlated_keywords_where_wilson_does_not():
+    # 400 seeded experiments of 60 utterances; measured coverage: bootstrap 0.960 here
+    # (0.935 and 0.963 with 24 and 200 utterances), Wilson over the 2 n keywords 0.905
+    # (0.868, 0.918: its trials are not independent). Binomial error of 400 experiments
+    # at 0.95: +-0.022.
+    rng = np.random.default_rng(11)
+    truth, n, runs = 0.66, 60, 400
+    boot = wilson = 0
+    for m in range(runs):
+        k = _keywords(rng, n)
+        iv = cluster_interval(k, np.full(n, 2), seed=m)
+        boot += iv.low <= truth <= iv.high
+        w = proportion_interval(int(k.sum()), 2 * n)
+        wilson += w.low <= truth <= w.high
+    assert 0.925 <= boot / runs <= 0.975
+    assert wilson / runs <= boot / runs - 0.04
+
+
+def test_paired_cluster_interval_of_differences():
+    # two signals on the same utterances: b is a's hits plus a gain on a random quarter;
+    # the paired interval (differences per utterance) is far narrower than the
+    # unpaired sum of the two intervals' half-widths and covers the true gain
+    rng = np.random.default_rng(4)
+    n, runs, cover = 200, 200, 0
+    # a quarter of the utterances with a < 2 gain one of their 2 keywords
+    truth = 0.25 * (1 - 0.3 * 0.1 ** 2 - 0.7 * 0.9 ** 2) / 2
+    for m in range(runs):
+        a = _keywords(rng, n)
+        b = np.minimum(a + (rng.random(n) < 0.25), 2)
+        d = cluster_interval(b - a, np.full(n, 2), seed=m)
+        cover += d.low <= truth <= d.high
+        assert d.estimate == pytest.approx((b - a).mean() / 2)
+    ia = cluster_interval(a, np.full(n, 2), seed=0)
+    ib = cluster_interval(b, np.full(n, 2), seed=0)
+    # measured: 0.27 of the unpaired width; coverage 0.94 of 200 (binomial error +-0.03)
+    assert d.half_width < 0.35 * np.hypot(ia.half_width, ib.half_width)
+    assert 0.91 <= cover / runs <= 0.98

@@ -15,7 +15,13 @@ from chromium import CHROMIUM, check_page
 from sim.cache import Cache
 from sim.scenario import ScenarioError, load_scenario
 from sim.study import run_study
-from sim.study.asr import ASR_SCORES, asr_columns, asr_signals, asr_table
+from sim.study.asr import (
+    ASR_SCORES,
+    asr_columns,
+    asr_signals,
+    asr_table,
+    assign_utterances,
+)
 from sim.study.page import listening_scenes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,11 +57,15 @@ def test_asr_csv_long_form(run):
     t = pd.read_csv(out / "asr.csv")
     assert list(t.columns) == ["theta_int_deg", "target_azimuth_deg", "signal", *ASR_SCORES,
                                "n_utterances", "ci95_low", "ci95_high"]
-    # two repetitions, each with its own utterances: their sum per row; the Wilson
-    # interval holds the estimate
-    per_rep = res.scenes.groupby("repetition").asr_n_utterances.first()
-    assert len(per_rep) == 2 and (t.n_utterances == per_rep.sum()).all()
+    # two repetitions, each with its own utterances, dealt out over a row's scenes:
+    # every fitting utterance once per row and signal
+    s = res.scenes
+    per_row = s.groupby(["theta_int_deg", "repetition"]).asr_n_utterances.sum()
+    n_fit = res.info["asr_utterances_per_signal"]["target"]
+    assert (per_row.groupby("theta_int_deg").sum() == n_fit).all()
+    assert (t.n_utterances == n_fit).all()
     assert ((t.ci95_low <= t.keyword_accuracy) & (t.keyword_accuracy <= t.ci95_high)).all()
+    assert (t.ci95_high - t.ci95_low).max() > 0
     d = pd.read_csv(out / "asr_differences.csv")
     assert set(d.condition) == {"theta_int = 90 deg", "theta_int = 73.3 deg", "all scenes"}
     assert ((d.ci95_low <= d.difference) & (d.difference <= d.ci95_high)).all()
@@ -65,30 +75,63 @@ def test_asr_csv_long_form(run):
     assert list(t.signal) == sig * 2 and list(t.theta_int_deg) == [90.0] * 7 + [73.3] * 7
     assert t[list(ASR_SCORES)].min().min() >= 0 and t[["keyword_accuracy",
                                                         "word_accuracy"]].max().max() <= 1
-    # the table is the mean of the per-scene columns over the interferer positions
-    np.testing.assert_allclose(t.keyword_accuracy.to_numpy(),
-                               asr_table(res.scenes, METHODS).keyword_accuracy.to_numpy())
-    s = res.scenes
     assert set(asr_columns(METHODS)) <= set(s.columns)
+    # the table pools the per-utterance scores; a scene's columns pool its own share,
+    # so the row is the mean of the scenes' columns weighted by their utterances
+    u = pd.read_csv(out / "asr_utterances.csv")
+    pd.testing.assert_frame_equal(u, res.asr_utterances, check_dtype=False)
+    np.testing.assert_allclose(t.keyword_accuracy.to_numpy(),
+                               asr_table(u, METHODS, res.plan.seed).keyword_accuracy)
+    w = s.asr_n_utterances
     for theta in (90.0, 73.3):
-        part = s[np.isclose(s.theta_int_deg, theta)]
-        got = t[(t.signal == "input") & np.isclose(t.theta_int_deg, theta)]
-        assert got.wer.item() == pytest.approx(part.input_wer.mean(), abs=1e-6)
+        part = s.theta_int_deg == theta
+        for sg, k in (("input", "keyword_accuracy"), ("rlsfi_2d", "wer"),
+                      ("rlsfi_1d_target_image", "word_accuracy")):
+            got = t[(t.signal == sg) & (t.theta_int_deg == theta)][k].item()
+            assert got == pytest.approx(np.average(s[f"{sg}_{k}"][part], weights=w[part]),
+                                        abs=1e-6)   # asr.csv: 6 decimals
+    # differences: paired, the pooled difference of the two signals' hits
+    all_ = d[(d.condition == "all scenes") & (d.signal == "rlsfi_2d") & (d.minus == "input")]
+    hits = u.pivot_table(index=["repetition", "theta_int_deg", "interferer_azimuth_deg",
+                                "utterance"], columns="signal", values="keyword_hits")
+    assert all_.difference.item() == pytest.approx(
+        (hits.rlsfi_2d - hits.input).mean() / 2)
+    assert (all_.n_utterances == n_fit).all()
+
+
+def test_each_scene_scores_its_own_utterances_once(run):
+    res, _, _ = run
+    u = res.asr_utterances
+    n_fit = res.info["asr_utterances_per_signal"]["target"]
+    for (rep, theta, sg), part in u.groupby(["repetition", "theta_int_deg", "signal"]):
+        ids = part.utterance.to_numpy()      # one row per utterance: never twice
+        assert sorted(ids) == list(range(len(ids))), (rep, theta, sg)
+    per_signal = u.groupby(["repetition", "theta_int_deg", "signal"]).size()
+    assert per_signal.groupby(["theta_int_deg", "signal"]).sum().eq(n_fit).all()
+    # paired: every signal of a scene scores the same utterances
+    keys = ["repetition", "theta_int_deg", "interferer_azimuth_deg"]
+    for _, part in u.groupby(keys):
+        sets = part.groupby("signal").utterance.apply(frozenset)
+        assert sets.nunique() == 1 and len(sets) == 7
+    # a shared signal (the target alone) is recognised once: its score of an utterance
+    # is the same in both rows, where different scenes score it
+    img = u[u.signal == "rlsfi_1d_target_image"].pivot_table(
+        index=["repetition", "utterance"], columns="theta_int_deg", values="word_hits")
+    assert (img[90.0] == img[73.3]).all()
 
 
 def test_asr_separates_input_and_2d_and_ceilings_bound_the_mixtures(run):
-    # Measured (quick run, 8 utterances per signal, mean over the 4 scenes): keyword
-    # accuracy input 0.250, RLSFI 1-D 0.141, RLSFI 2-D 0.594; dry 1.0; the target alone
-    # 0.938 at the input, 0.688 at the 1-D and 0.938 at the 2-D output.
-    res, _, _ = run
-    s = res.scenes
-    assert (s.dry_word_accuracy >= 0.95).all()
-    assert s.rlsfi_2d_keyword_accuracy.mean() >= s.input_keyword_accuracy.mean() + 0.2
-    for c, img in (("input", "target_image"), ("rlsfi_1d", "rlsfi_1d_target_image"),
-                   ("rlsfi_2d", "rlsfi_2d_target_image")):
-        assert (s[f"{img}_word_accuracy"] >= s[f"{c}_word_accuracy"]).all(), c
-        # the same for every interferer (within a repetition: the same utterances)
-        assert (s.groupby("repetition")[f"{img}_word_accuracy"].nunique() == 1).all()
+    # Measured (quick run, 8 utterances per signal and repetition, pooled over the
+    # rows): see docs/measurements.md; the 2-D output beats the input by > 20 points
+    res, out, _ = run
+    t = pd.read_csv(out / "asr.csv").set_index(["theta_int_deg", "signal"])
+    assert (res.scenes.dry_word_accuracy >= 0.95).all()
+    for theta in (90.0, 73.3):
+        r = t.loc[theta]
+        assert r.keyword_accuracy["rlsfi_2d"] >= r.keyword_accuracy["input"] + 0.2
+        for c, img in (("input", "target_image"), ("rlsfi_1d", "rlsfi_1d_target_image"),
+                       ("rlsfi_2d", "rlsfi_2d_target_image")):
+            assert r.word_accuracy[img] >= r.word_accuracy[c], (theta, c)
 
 
 def test_report_files_and_page_in_chromium(run):
@@ -117,6 +160,40 @@ def test_scores_do_not_depend_on_the_worker_count(tmp_path):
                   duration_s=6.0, workers=2)
     cols = asr_columns(METHODS)
     assert a.scenes[cols].to_numpy().tobytes() == b.scenes[cols].to_numpy().tobytes()
+    pd.testing.assert_frame_equal(a.asr_utterances, b.asr_utterances)
+
+
+def test_assignment_covers_every_utterance_once_per_row_and_rotates():
+    from sim.evaluate.plan import study_plan
+
+    plan = study_plan(load_scenario(SCENARIO))          # 84 scenes, 14 rows of 6
+    for n in (5, 8, 199, 200):
+        got = assign_utterances(plan.scenes, {"target": n})
+        assert set(got) == {s.index for s in plan.scenes}
+        rows: dict = {}
+        for s in plan.scenes:
+            rows.setdefault((s.target_azimuth_deg, s.theta_int_deg), []).append(got[s.index])
+        assert len(rows) == 14
+        for shares in rows.values():
+            flat = [i for share in shares for i in share]
+            assert sorted(flat) == list(range(n))       # every utterance, none twice
+            sizes = [len(share) for share in shares]
+            assert max(sizes) - min(sizes) <= 1 and len(shares) == 6
+        # the rows deal differently: utterance 0 goes to different interferers
+        first = {k: next(j for j, sh in enumerate(v) if 0 in sh) for k, v in rows.items()}
+        assert len(set(first.values())) == 6
+        assert got == assign_utterances(plan.scenes, {"target": n})     # deterministic
+
+
+def test_repetitions_override_of_sim_run_is_checked(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "sim.run", str(SCENARIO), "--repetitions", "0",
+                        "--out", str(tmp_path / "o"), "--cache", "off"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "--repetitions" in p.stderr and "Traceback" not in p.stderr
+    from sim.run import _with_repetitions
+
+    sc = _with_repetitions(load_scenario(SCENARIO), 1)
+    assert sc.study.repetitions == 1 and load_scenario(SCENARIO).study.repetitions == 3
 
 
 def test_listening_scenes_choice():

@@ -29,13 +29,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim.asr import asr_score, direct_path_delay
+from sim.asr import direct_path_delay, recognise_utterances
 from sim.evaluate.keys import direction_key
 from sim.evaluate.plan import column, mic_render_bytes
 from sim.evaluate.scene_designs import scene_noise
 from sim.evaluate.scorer import MetricScorer, early_response
 from sim.selfnoise import noise_output
-from sim.study.asr import image_signal, score_columns
+from sim.study.asr import image_signal, scene_asr
 from sim.study.scoring import DrySpectrum, effective_response, render
 
 __all__ = ["ANALYSIS_DTYPE", "Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit",
@@ -124,6 +124,9 @@ class EvalInputs:
         The self-noise of scene ``i`` is drawn from ``derive_seed(seed, noise_tag, i)``.
     asr_utterances : dict or None
         ``{target name: utterances}`` when the metrics hold ``asr``.
+    asr_assignment : dict or None
+        ``{scene index: (utterance index, ...)}``, the utterances each scene recognises
+        (:func:`sim.study.asr.assign_utterances`).
     reference, reference_early_s : str, float
         The metrics' reference (:data:`sim.evaluate.scorer.REFERENCES`) and the early
         part (s) the ``direct`` one keeps.
@@ -143,6 +146,7 @@ class EvalInputs:
     noise_stds: dict | None = None
     noise_tag: str = "self_noise"
     asr_utterances: dict | None = None
+    asr_assignment: dict | None = None
     reference: str = "image"
     reference_early_s: float = 0.05
     mic_renders: dict = field(default_factory=dict)
@@ -223,12 +227,7 @@ def score_unit(inputs: EvalInputs, unit: Unit) -> list[SceneScores]:
                            inputs.reference_early_s)
         ref = render(inputs.spectra.get(unit.target, inputs.dry[unit.target]), h, inputs.n)
     scorer = MetricScorer(ref, inputs.fs, inputs.metrics, dtype=ANALYSIS_DTYPE)
-    asr = None
-    if "asr" in inputs.metrics:          # the target alone through this channel: a ceiling
-        utts = inputs.asr_utterances[unit.target]
-        delay = direct_path_delay(channel_response(inputs, ch, unit.target_position))
-        asr = score_columns(image_signal(ch.prefix),
-                            asr_score(y_t, inputs.fs, utts, delay=delay))
+    asr = _unit_asr(inputs, unit, y_t) if "asr" in inputs.metrics else None
     out = []
     for scene in unit.scenes:
         y = y_t.copy()                  # y_t is the reference of every scene: kept
@@ -239,10 +238,44 @@ def score_unit(inputs: EvalInputs, unit: Unit) -> list[SceneScores]:
             y += v
         row = {column(ch.prefix, m): val for m, val in scorer.score(y).items()}
         if asr is not None:
-            row.update(asr)
-            row.update(score_columns(ch.prefix, asr_score(y, inputs.fs, utts, delay=delay)))
+            row.update(_scene_asr(inputs, asr, scene.index, y))
         out.append(SceneScores(scene.index, row))
     return out
+
+
+@dataclass(frozen=True)
+class _UnitAsr:
+    """Recognition of one unit: the target's utterances, their delay through the
+    channel and the target alone's scores there (a ceiling, the same signal for every
+    scene of the unit: each utterance any of them needs is recognised once)."""
+
+    channel: str
+    utterances: list
+    delay: int
+    image: dict
+
+
+def _recognise(inputs: EvalInputs, asr: _UnitAsr, signal: np.ndarray, indices) -> list:
+    if not indices:
+        return []
+    return recognise_utterances(signal, inputs.fs, [asr.utterances[i] for i in indices],
+                                delay=asr.delay)
+
+
+def _unit_asr(inputs: EvalInputs, unit: Unit, target_render: np.ndarray) -> _UnitAsr:
+    need = sorted({i for s in unit.scenes for i in inputs.asr_assignment[s.index]})
+    delay = direct_path_delay(channel_response(inputs, unit.channel, unit.target_position))
+    asr = _UnitAsr(unit.channel.prefix, inputs.asr_utterances[unit.target], delay, {})
+    asr.image.update(zip(need, _recognise(inputs, asr, target_render, need)))
+    return asr
+
+
+def _scene_asr(inputs: EvalInputs, asr: _UnitAsr, index: int, mixture: np.ndarray) -> dict:
+    """One scene's columns and per-utterance counts: its mixture and the target image,
+    on the scene's own utterances (:func:`sim.study.asr.assign_utterances`)."""
+    mine = inputs.asr_assignment[index]
+    return {**scene_asr(image_signal(asr.channel), mine, [asr.image[i] for i in mine]),
+            **scene_asr(asr.channel, mine, _recognise(inputs, asr, mixture, mine))}
 
 
 def _chunks(scenes: tuple, size: int) -> list[tuple]:

@@ -1,6 +1,7 @@
-"""Speech recognition in the study (metric ``asr``): utterances, columns, ``asr.csv``, figure.
+"""Speech recognition in the study (metric ``asr``): utterances, their assignment to
+scenes, columns, per-utterance scores, ``asr.csv`` and ``asr_differences.csv``.
 
-For every target utterance that lies completely inside the scored signals, the study
+For the target utterances that lie completely inside the scored signals, the study
 recognises (:mod:`sim.asr`):
 
 * ``dry``: the dry target speech (the recogniser's ceiling on the material);
@@ -15,37 +16,54 @@ shifted per channel by the direct-path delay of the target's response through it
 One set of utterances serves every channel: those that still end inside the signal
 under the largest delay of the run.
 
-Per-scene columns ``<signal>_keyword_accuracy``, ``<signal>_word_accuracy``,
-``<signal>_wer`` (fractions) and ``asr_n_utterances``; :func:`asr_table` averages them
-over the interferer positions and the repetitions into the long form of ``asr.csv``.
+Each scene scores its own utterances
+-------------------------------------
+A *row* of the tables is one target position and one interferer elevation; its scenes
+(the interferer azimuths) are averaged together. Within a row the target's utterances
+are dealt out disjointly (:func:`assign_utterances`): utterance ``i`` goes to the
+scene at ``(i + r) mod k`` of the row's ``k`` scenes (sorted by interferer azimuth), ``r``
+the row's number, so the rows deal differently. Every fitting utterance is scored once
+per row and signal, and all signals of a scene are scored on the same utterances
+(paired). A signal that several scenes share (the dry speech; a target image, the same
+for every interferer) recognises each utterance once and gives each scene its share.
+Each repetition draws new utterances (its own speech seed).
 
-Within one repetition every scene of a target source scores the same utterances (the
-target's dry signal is one per source name); each repetition draws new ones (its own
-speech seed). So the independent material of a row is the distinct utterances, summed
-over the repetitions (``n_utterances``), and the Wilson interval of the keyword
-accuracy counts two keywords (letter, digit) per distinct utterance, with the mean
-accuracy over the row's scenes. Differences between signals are paired by repetition
-(the same utterances and scenes): the t interval over the repetitions of each
-repetition's mean difference (:func:`asr_differences`).
+Per-scene columns ``<signal>_keyword_accuracy``, ``<signal>_word_accuracy``,
+``<signal>_wer`` (fractions, pooled over the scene's utterances) and
+``asr_n_utterances``; the per-utterance counts (:class:`sim.asr.UtteranceScore`) go to
+:func:`utterance_table`, the long form of ``asr_utterances.csv``, from which the tables
+and their intervals are computed.
+
+Intervals
+---------
+The independent material is the utterance, not the keyword: the letter and the digit
+of one utterance fail together when the interferer masks it, so a binomial (Wilson)
+interval over keywords is too narrow. :func:`asr_table` gives the percentile bootstrap
+of the pooled keyword accuracy resampling the row's utterances (the cluster,
+:func:`sim.stats.cluster_interval`, 2000 resamples, seeded). :func:`asr_differences`
+pairs two signals on the same utterance of the same scene and resamples utterances
+(an utterance of a repetition is one cluster over all rows it appears in, since every
+target position says the same speech), so the correlation between the signals is kept
+too. Calibration, measured with ``tools/seed_agreement.py --asr`` (two seeds, the
+quick study): the fraction of rows whose accuracies agree within their combined
+intervals, reported in docs/measurements.md.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from pathlib import Path
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
-from beamforming.colours import method_colour, method_label
-from sim.asr import AsrScore, Utterance, check_transcripts, target_utterances
-from sim.stats import mean_interval, proportion_interval
-from sim.study.tables import KEYS, channels, theta_panels
+from sim.asr import AsrScore, Utterance, check_transcripts, pool_scores, target_utterances
+from sim.stats import cluster_interval
+from sim.study.tables import KEYS, channels
 
-__all__ = ["ASR_SCORES", "asr_columns", "asr_figure", "asr_markdown", "asr_signals",
-           "asr_table", "asr_differences", "check_study_transcripts",
-           "N_UTTERANCES", "image_signal", "score_columns",
-           "study_utterances"]
+__all__ = ["ASR_SCORES", "KEYWORDS_PER_UTTERANCE", "N_UTTERANCES", "UTTERANCE_COLUMNS",
+           "asr_columns", "asr_differences", "asr_signals", "asr_table",
+           "assign_utterances", "check_study_transcripts", "image_signal", "scene_asr",
+           "score_columns", "study_utterances", "utterance_table"]
 
 #: The scores of every recognised signal (fractions; WER may exceed 1).
 ASR_SCORES = ("keyword_accuracy", "word_accuracy", "wer")
@@ -53,6 +71,12 @@ ASR_SCORES = ("keyword_accuracy", "word_accuracy", "wer")
 N_UTTERANCES = "asr_n_utterances"
 #: Keywords per GRID utterance (the letter and the digit).
 KEYWORDS_PER_UTTERANCE = 2
+#: Prefix of the per-scene values holding a signal's per-utterance counts.
+_RECORDS = "asr_records:"
+#: Columns of :func:`utterance_table` after the scene's keys.
+UTTERANCE_COLUMNS = ("utterance", "file", "signal", "keyword_hits", "word_hits", "words",
+                     "errors")
+_SCENE_KEYS = ["theta_int_deg", "target_azimuth_deg", "interferer_azimuth_deg"]
 
 
 def image_signal(channel: str) -> str:
@@ -77,6 +101,74 @@ def asr_columns(methods: Sequence[str]) -> list[str]:
 def score_columns(signal: str, score: AsrScore) -> dict[str, float]:
     """``{"<signal>_keyword_accuracy": ..., ...}`` of one score."""
     return {f"{signal}_{k}": float(getattr(score, k)) for k in ASR_SCORES}
+
+
+def scene_asr(signal: str, indices: Sequence[int], scores: Sequence) -> dict:
+    """One scene's values of one signal: its score columns (pooled over the scene's
+    utterances, NaN for none) and its per-utterance counts for :func:`utterance_table`.
+
+    Parameters
+    ----------
+    signal : str
+        Signal name (:func:`asr_signals`).
+    indices : sequence of int
+        The scene's utterances (indices into the target's utterances).
+    scores : sequence of sim.asr.UtteranceScore
+        Their scores, in the same order.
+    """
+    if len(indices) != len(scores):
+        raise ValueError(f"{len(indices)} utterances but {len(scores)} scores")
+    records = tuple((int(i), s.keyword_hits, s.word_hits, s.words, s.errors)
+                    for i, s in zip(indices, scores))
+    return {**score_columns(signal, pool_scores(scores)), _RECORDS + signal: records}
+
+
+def assign_utterances(scenes: Sequence, counts: Mapping[str, int]) -> dict[int, tuple]:
+    """Deal each row's utterances out to its scenes, disjointly (module docstring).
+
+    Parameters
+    ----------
+    scenes : sequence of sim.evaluate.plan.StudyScene
+    counts : mapping
+        ``{target source name: number of fitting utterances}``.
+
+    Returns
+    -------
+    dict
+        ``{scene index: (utterance index, ...)}``, ascending; within a row every
+        utterance ``0 .. counts[target] - 1`` belongs to exactly one scene.
+    """
+    rows: dict = {}
+    for s in scenes:
+        rows.setdefault((s.target, s.target_azimuth_deg, s.theta_int_deg), []).append(s)
+    out = {}
+    for r, group in enumerate(rows.values()):
+        group = sorted(group, key=lambda s: (s.interferer_azimuth_deg, s.index))
+        k = len(group)
+        for j, s in enumerate(group):
+            out[s.index] = tuple(i for i in range(counts[s.target]) if (i + r) % k == j)
+    return out
+
+
+def utterance_table(plan, rows: Mapping, utterances: Mapping) -> pd.DataFrame:
+    """Long form of ``asr_utterances.csv``: one row per scene, utterance and signal.
+
+    Columns ``theta_int_deg, target_azimuth_deg, interferer_azimuth_deg`` and
+    :data:`UTTERANCE_COLUMNS` (``utterance``: index into the target's utterances,
+    ``file``: its audio file; counts as in :class:`sim.asr.UtteranceScore`), sorted as
+    the scene table, then by signal (:func:`asr_signals`) and utterance.
+    ``rows``: ``{scene index: values}`` with :func:`scene_asr`'s entries.
+    """
+    recs = []
+    for s in plan.scenes:
+        keys = (s.theta_int_deg, s.target_azimuth_deg, s.interferer_azimuth_deg)
+        utts = utterances[s.target]
+        for sig in asr_signals(plan.methods):      # a fixed order, whatever finished first
+            recs += [(*keys, i, utts[i].file, sig, *counts)
+                     for i, *counts in rows[s.index][_RECORDS + sig]]
+    out = pd.DataFrame.from_records(recs, columns=_SCENE_KEYS + list(UTTERANCE_COLUMNS))
+    return out.sort_values(_SCENE_KEYS, ascending=[False, True, True], kind="stable",
+                           ignore_index=True)
 
 
 def study_utterances(plan, n_samples: int, max_delay: int) -> dict[str, list[Utterance]]:
@@ -117,143 +209,68 @@ def check_study_transcripts(plan) -> None:
 
 
 # =====================================================================================
-# reports
+# tables
 # =====================================================================================
-def _distinct_utterances(part: pd.DataFrame) -> int:
-    """Distinct utterances of a row's scenes: one set per repetition."""
-    rep = part["repetition"] if "repetition" in part else pd.Series(0, index=part.index)
-    return int(part[N_UTTERANCES].groupby(rep).first().sum())
+def _clusters(part: pd.DataFrame) -> list[str]:
+    """The resampling unit: one utterance of one repetition."""
+    return [c for c in ("repetition", "utterance") if c in part]
 
 
-def asr_table(scenes: pd.DataFrame, methods: Sequence[str]) -> pd.DataFrame:
-    """Long form of ``asr.csv``: ``theta_int_deg, target_azimuth_deg, signal,
-    keyword_accuracy, word_accuracy, wer`` (means over the interferer positions and
-    the repetitions), ``n_utterances`` (distinct utterances scored) and the Wilson
-    95 % interval of the keyword accuracy, ``ci95_low, ci95_high`` (see the module
-    docstring)."""
+def asr_table(utterances: pd.DataFrame, methods: Sequence[str], seed: int = 0
+              ) -> pd.DataFrame:
+    """Long form of ``asr.csv`` from :func:`utterance_table` (with ``repetition``).
+
+    Columns ``theta_int_deg, target_azimuth_deg, signal, keyword_accuracy,
+    word_accuracy, wer`` (pooled over the row's utterances: its scenes and
+    repetitions), ``n_utterances`` (utterances scored per signal) and the 95 % bootstrap
+    interval of the keyword accuracy by utterance, ``ci95_low, ci95_high`` (module
+    docstring; seeded with ``seed`` + the row's number).
+    """
     rows = []
-    for (theta, az), part in scenes.groupby(KEYS, sort=False):
-        n = _distinct_utterances(part)
+    for k, ((theta, az), part) in enumerate(utterances.groupby(KEYS, sort=False)):
+        by = part.groupby("signal", sort=False)
         for s in asr_signals(methods):
-            mean = {k: float(part[f"{s}_{k}"].mean()) for k in ASR_SCORES}
-            trials = KEYWORDS_PER_UTTERANCE * n
-            iv = proportion_interval(int(round(mean["keyword_accuracy"] * trials)), trials)
+            p = by.get_group(s).sort_values(_clusters(part), kind="stable")
+            words = p.words.sum()
+            iv = cluster_interval(p.keyword_hits, np.full(len(p), KEYWORDS_PER_UTTERANCE),
+                                  seed + k)
             rows.append({"theta_int_deg": theta, "target_azimuth_deg": az, "signal": s,
-                         **mean, "n_utterances": n, "ci95_low": iv.low, "ci95_high": iv.high})
+                         "keyword_accuracy": iv.estimate,
+                         "word_accuracy": p.word_hits.sum() / words,
+                         "wer": p.errors.sum() / words, "n_utterances": iv.n,
+                         "ci95_low": iv.low, "ci95_high": iv.high})
     out = pd.DataFrame(rows, columns=KEYS + ["signal", *ASR_SCORES, "n_utterances",
                                              "ci95_low", "ci95_high"])
     return out.sort_values(KEYS, ascending=[False, True], kind="stable").reset_index(drop=True)
 
 
-def asr_differences(scenes: pd.DataFrame, methods: Sequence[str]) -> pd.DataFrame:
+def asr_differences(utterances: pd.DataFrame, methods: Sequence[str], seed: int = 0
+                    ) -> pd.DataFrame:
     """Keyword-accuracy differences between the signals (each method minus the input,
     and each later method minus each earlier one), per interferer elevation and over
-    all scenes, with the paired 95 % interval: the t interval over the repetitions of
-    each repetition's mean difference over its scenes.
+    all scenes, with the paired 95 % bootstrap interval by utterance (module docstring).
 
-    Columns ``condition, signal, minus, difference, ci95_low, ci95_high,
-    n_repetitions, n_scenes``.
+    Columns ``condition, signal, minus, difference, ci95_low, ci95_high, n_utterances,
+    n_repetitions, n_scenes`` (``n_utterances``: the resampled clusters).
     """
     chans = channels(methods)
     pairs = [(b, a) for i, a in enumerate(chans) for b in chans[i + 1:]]
-    conds = [(f"theta_int = {t:g} deg", scenes[scenes.theta_int_deg == t])
-             for t in dict.fromkeys(scenes.theta_int_deg)] + [("all scenes", scenes)]
+    index = [c for c in ("repetition", *_SCENE_KEYS, "utterance") if c in utterances]
+    hits = utterances.pivot_table(index=index, columns="signal", values="keyword_hits",
+                                  aggfunc="first").reset_index()
+    conds = [(f"theta_int = {t:g} deg", hits[hits.theta_int_deg == t])
+             for t in dict.fromkeys(utterances.theta_int_deg)] + [("all scenes", hits)]
     rows = []
-    for title, part in conds:
-        rep = part["repetition"] if "repetition" in part else pd.Series(0, index=part.index)
+    for k, (title, part) in enumerate(conds):
+        clusters = part.groupby(_clusters(part), sort=True)
+        reps = part.repetition.nunique() if "repetition" in part else 1
         for b, a in pairs:
-            d = (part[f"{b}_keyword_accuracy"] - part[f"{a}_keyword_accuracy"]).groupby(rep)
-            iv = mean_interval(d.mean().to_numpy())
+            d = (part[b] - part[a]).groupby([part[c] for c in _clusters(part)]).agg(
+                ["sum", "size"])
+            iv = cluster_interval(d["sum"], KEYWORDS_PER_UTTERANCE * d["size"], seed + k)
             rows.append({"condition": title, "signal": b, "minus": a,
-                         "difference": float(part[f"{b}_keyword_accuracy"].mean()
-                                             - part[f"{a}_keyword_accuracy"].mean()),
-                         "ci95_low": iv.low, "ci95_high": iv.high, "n_repetitions": iv.n,
-                         "n_scenes": len(part)})
+                         "difference": iv.estimate, "ci95_low": iv.low,
+                         "ci95_high": iv.high, "n_utterances": clusters.ngroups,
+                         "n_repetitions": reps,
+                         "n_scenes": len(part.groupby(index[:-1]).size())})
     return pd.DataFrame(rows)
-
-
-def _label(signal: str) -> str:
-    if signal == "dry":
-        return "dry speech"
-    if signal.endswith("target_image"):
-        ch = signal[: -len("_target_image")] or "input"
-        return f"{method_label(ch)}, target alone"
-    return method_label(signal)
-
-
-def asr_markdown(table: pd.DataFrame, methods: Sequence[str],
-                 differences: pd.DataFrame | None = None) -> str:
-    """Keyword / word accuracy per target azimuth and signal, in %, as Markdown; with
-    ``differences`` (:func:`asr_differences`) the paired differences too."""
-    sigs = asr_signals(methods)
-    lines = ["# Speech recognition per target azimuth", "",
-             "Keyword accuracy (letter and digit) / word accuracy in %, recognised with "
-             "pocketsphinx and the GRID grammar; mean over the interferer azimuths. "
-             "'target alone': the target image without the interferer (a ceiling). "
-             "[low, high]: the Wilson 95 % interval of the keyword accuracy over the "
-             f"row's distinct utterances ({int(table.n_utterances.min())}.."
-             f"{int(table.n_utterances.max())} per row, two keywords each).", ""]
-    for theta, part in table.groupby("theta_int_deg", sort=False):
-        lines += [f"## theta_int = {theta:g} deg", "",
-                  "| target azimuth / deg | " + " | ".join(_label(s) for s in sigs) + " |",
-                  "| " + " | ".join(["---:"] * (len(sigs) + 1)) + " |"]
-        for az, rows in part.groupby("target_azimuth_deg", sort=False):
-            r = rows.set_index("signal")
-            lines.append(f"| {az:g} | " + " | ".join(
-                f"{100 * r.loc[s, 'keyword_accuracy']:.1f} "
-                f"[{100 * r.loc[s, 'ci95_low']:.0f}, {100 * r.loc[s, 'ci95_high']:.0f}] / "
-                f"{100 * r.loc[s, 'word_accuracy']:.1f}" for s in sigs) + " |")
-        m = part.groupby("signal", sort=False)[["keyword_accuracy", "word_accuracy"]].mean()
-        lines.append("| **mean** | " + " | ".join(
-            f"**{100 * m.loc[s, 'keyword_accuracy']:.1f} / "
-            f"{100 * m.loc[s, 'word_accuracy']:.1f}**" for s in sigs) + " |")
-        lines.append("")
-    if differences is not None:
-        lines += ["## Differences between signals", "",
-                  "Keyword accuracy of one signal minus another's, percentage points, with "
-                  "the paired 95 % interval (t over the repetitions; NaN for one).", "",
-                  "| condition | signal | minus | difference / pp | 95 % interval / pp |",
-                  "| --- | --- | --- | ---: | ---: |"]
-        for r in differences.itertuples():
-            lines.append(f"| {r.condition} | {_label(r.signal)} | {_label(r.minus)} | "
-                         f"{100 * r.difference:+.1f} | [{100 * r.ci95_low:+.1f}, "
-                         f"{100 * r.ci95_high:+.1f}] |")
-        lines.append("")
-    return "\n".join(lines)
-
-
-def asr_figure(table: pd.DataFrame, methods: Sequence[str], path: Path, title: str) -> None:
-    """Keyword accuracy per target azimuth: bars for the input and each method, markers
-    for the ceilings (the target alone through each channel, and the dry speech)."""
-    chans = channels(methods)
-    thetas = list(dict.fromkeys(table.theta_int_deg))
-    plt, fig, row = theta_panels(len(thetas))
-    width = 0.8 / len(chans)
-    for ax, theta in zip(row, thetas):
-        part = table[table.theta_int_deg == theta]
-        azs = list(dict.fromkeys(part.target_azimuth_deg))
-        x = np.arange(len(azs))
-        kw = part.set_index(["target_azimuth_deg", "signal"])["keyword_accuracy"] * 100
-        for k, c in enumerate(chans):
-            xc = x + (k - (len(chans) - 1) / 2) * width
-            ax.bar(xc, [kw[(a, c)] for a in azs], width, color=method_colour(c),
-                   edgecolor="k", linewidth=0.4, label=method_label(c))
-            ax.plot(xc, [kw[(a, image_signal(c))] for a in azs], linestyle="none",
-                    marker="v", markersize=6, markeredgecolor="k", markeredgewidth=0.5,
-                    color=method_colour(c), label=f"{method_label(c)}, target alone")
-        ax.plot(x, [kw[(a, "dry")] for a in azs], linestyle="none", marker="_",
-                markersize=28, markeredgewidth=1.5, color="k", label="dry speech")
-        ax.set_xticks(x, [f"{a:g}" for a in azs])
-        ax.set_xlabel("target azimuth / deg")
-        ax.set_title(f"theta_int = {theta:g} deg")
-        ax.set_ylim(0, 105)
-        ax.grid(axis="y", alpha=0.3)
-    row[0].set_ylabel("keyword accuracy / %")
-    handles, labels = row[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", fontsize=8, ncol=len(chans) + 1,
-               frameon=False)
-    fig.suptitle(title + "  (bars: mean over interferer azimuths; markers: ceilings)",
-                 fontsize=9)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.savefig(path, dpi=130)
-    plt.close(fig)

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pandas as pd
 
-from sim.asr import asr_score, direct_path_delay
+from sim.asr import direct_path_delay, recognise_utterances
 from sim.cache import Cache
 from sim.evaluate.designs import TransferMemo, design_beamformers
 from sim.evaluate.executor import Executor
@@ -65,9 +65,11 @@ from sim.scene import build_head, build_room
 from sim.study.asr import (
     N_UTTERANCES,
     asr_columns,
+    assign_utterances,
     check_study_transcripts,
-    score_columns,
+    scene_asr,
     study_utterances,
+    utterance_table,
 )
 from sim.study.page import listening_audio
 from sim.study.report import summary_table, write_report
@@ -113,6 +115,10 @@ class StudyResult:
     #: per-scene DOA errors of the estimated looks (``study.steering`` with
     #: ``estimated``; :data:`sim.evaluate.steering.DOA_COLUMNS`), else None
     doa: pd.DataFrame | None = None
+    #: with the metric ``asr``: the per-utterance scores
+    #: (:func:`sim.study.asr.utterance_table` with ``repetition`` first and, like
+    #: ``scenes``, a ``steering`` column where the study steers several ways), else None
+    asr_utterances: pd.DataFrame | None = None
 
     def summary(self) -> pd.DataFrame:
         """Per (theta_int, target azimuth) table (see :func:`sim.study.report.summary_table`;
@@ -182,23 +188,35 @@ def study_rirs(setup: StudySetup) -> dict:
 
 @dataclass
 class AsrSetup:
-    """Utterances per target (scored at each channel) and the dry speech's scores."""
+    """Utterances per target, each scene's share (:func:`assign_utterances`) and the
+    dry speech's scores per target ``{name: {utterance index: UtteranceScore}}``."""
 
     utterances: dict
-    dry_scores: dict
+    assignment: dict
+    dry: dict
+
+    def dry_values(self, scene) -> dict:
+        """The scene's ``dry`` columns and per-utterance counts."""
+        mine = self.assignment[scene.index]
+        return scene_asr("dry", mine, [self.dry[scene.target][i] for i in mine])
 
 
 def asr_stage(inputs: EvalInputs, plan: StudyPlan, per: PerScene, workers: int) -> AsrSetup:
     """Utterances of every target that end inside the signals under the largest
-    direct-path delay of any (target, channel) unit, and the dry speech's scores."""
+    direct-path delay of any (target, channel) unit, their assignment to the scenes,
+    and the dry speech's scores (each assigned utterance recognised once)."""
     units = plan_units(plan.scenes, plan.methods, per.methods)
     delays = [direct_path_delay(channel_response(inputs, u.channel, u.target_position))
               for u in units]
     utts = study_utterances(plan, inputs.n, max(delays))
-    dry_scores = {name: score_columns("dry", asr_score(inputs.dry[name], plan.fs, u,
-                                                       workers=workers))
-                  for name, u in utts.items()}
-    return AsrSetup(utts, dry_scores)
+    assignment = assign_utterances(plan.scenes, {k: len(v) for k, v in utts.items()})
+    dry = {}
+    for name, u in utts.items():
+        need = sorted({i for s in plan.scenes if s.target == name for i in assignment[s.index]})
+        dry[name] = dict(zip(need, recognise_utterances(inputs.dry[name], plan.fs,
+                                                        [u[i] for i in need],
+                                                        workers=workers)))
+    return AsrSetup(utts, assignment, dry)
 
 
 @dataclass
@@ -256,13 +274,13 @@ def _scored(setup: StudySetup, plan: StudyPlan, rirs: dict, dry: dict, designs: 
     asr = None
     if "asr" in plan.metrics:
         asr = asr_stage(inputs, plan, per, setup.workers)
-        inputs.asr_utterances = asr.utterances
+        inputs.asr_utterances, inputs.asr_assignment = asr.utterances, asr.assignment
     rows = score_plan(plan, inputs, per, executor, bar)
     for s in plan.scenes:
         rows[s.index].update(target_measures(inputs, plan, per, s.index))
         if asr is not None:
-            rows[s.index] = {**asr.dry_scores.get(s.target, {}), **rows[s.index],
-                             N_UTTERANCES: len(asr.utterances[s.target])}
+            rows[s.index] = {**asr.dry_values(s), **rows[s.index],
+                             N_UTTERANCES: len(asr.assignment[s.index])}
     timings["evaluation_s"] = timings.get("evaluation_s", 0.0) + time.perf_counter() - t0
     return Repetition(plan, inputs, per, asr, rows, designs, doa)
 
@@ -355,6 +373,22 @@ def _run_info(setup: StudySetup, inputs: EvalInputs, n_designs: int, per: PerSce
     return info
 
 
+def _asr_utterances(reps: list, modes: list) -> pd.DataFrame | None:
+    """The per-utterance scores of every repetition (and steering mode), or None."""
+    if reps[0][modes[0]].asr is None:
+        return None
+    parts = []
+    for rep in reps:
+        for mode in modes:
+            r = rep[mode]
+            t = utterance_table(r.plan, r.rows, r.asr.utterances)
+            t.insert(0, "repetition", r.plan.repetition)
+            if modes != ["oracle"]:          # as in the scene table (steering_table)
+                t.insert(4, "steering", mode)
+            parts.append(t)
+    return pd.concat(parts, ignore_index=True)
+
+
 def _estimated(setup: StudySetup, rirs: dict, dry: dict) -> tuple:
     """``(looks, doa table)`` localised from the scenes' mixtures where the study steers
     from estimates (``study.steering``), else ``(None, None)``."""
@@ -433,7 +467,8 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
             k: sum(len(rep[modes[0]].asr.utterances[k]) for rep in reps)
             for k in asr.utterances}
     result = StudyResult(scenes=df, designs=designs, design_curves=curves, plan=plan,
-                         timings=timings, info=info, scene_designs=per.designs, doa=doa)
+                         timings=timings, info=info, scene_designs=per.designs, doa=doa,
+                         asr_utterances=_asr_utterances(reps, modes))
     if out_dir is not None:
         result.audio = listening_audio(plan.scenes, plan.methods, inputs, per.methods)
         t0 = time.perf_counter()

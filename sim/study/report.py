@@ -36,10 +36,12 @@
     The per-scene table.
 ``paper_comparison.md``
     Our values next to the study's, and each claim of the study tested on our data.
-``asr.csv``, ``asr_differences.csv``, ``asr.md``, ``asr.png``
-    With the metric ``asr``: speech-recognition scores in long form with
-    ``n_utterances`` and the Wilson interval ``ci95_low, ci95_high``, the paired
-    differences between signals, the table and the bar chart (:mod:`sim.study.asr`).
+``asr_utterances.csv``, ``asr.csv``, ``asr_differences.csv``, ``asr.md``, ``asr.png``
+    With the metric ``asr``: the score of every utterance of every scene and signal,
+    the speech-recognition scores per row in long form with ``n_utterances`` and the
+    bootstrap interval by utterance ``ci95_low, ci95_high``, the paired differences
+    between signals, the table and the bar chart (:mod:`sim.study.asr`,
+    :mod:`sim.study.asr_report`).
 ``index.html``, ``audio/``
     The listening page (:mod:`sim.study.page`).
 ``run_info.json``
@@ -58,7 +60,8 @@ import numpy as np
 import pandas as pd
 
 from beamforming.colours import method_colour, method_label
-from sim.study.asr import asr_differences, asr_figure, asr_markdown, asr_table
+from sim.study.asr import asr_differences, asr_table
+from sim.study.asr_report import asr_figure, asr_markdown
 from sim.study.claims import claims
 from sim.study.markdown import fwsegsnr_markdown, metrics_markdown, pm, ranking_markdown
 from sim.study.page import write_study_page
@@ -440,13 +443,18 @@ def _write_design_curves(result, out, methods):
 
 
 def _write_asr(result, out, methods) -> list[Path]:
-    """``asr.csv``, ``asr_differences.csv``, ``asr.md`` and ``asr.png``."""
+    """``asr_utterances.csv``, ``asr.csv``, ``asr_differences.csv``, ``asr.md`` and
+    ``asr.png``."""
     files = []
-    table = asr_table(result.scenes, methods)
+    utts = result.asr_utterances
+    p = out / "asr_utterances.csv"
+    utts.to_csv(p, index=False, float_format="%.6f")
+    files.append(p)
+    table = asr_table(utts, methods, result.plan.seed)
     p = out / "asr.csv"
     table.to_csv(p, index=False, float_format="%.6f")
     files.append(p)
-    diffs = asr_differences(result.scenes, methods)
+    diffs = asr_differences(utts, methods, result.plan.seed)
     p = out / "asr_differences.csv"
     diffs.to_csv(p, index=False, float_format="%.6f")
     files.append(p)

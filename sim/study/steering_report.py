@@ -144,12 +144,15 @@ def write_steering_report(result, out_dir) -> list[Path]:
     modes = list(dict.fromkeys(scenes.steering))
     files = []
     for mode in modes:
-        files += write_report(replace(result, scenes=_mode(scenes, mode)), out / mode)
+        utts = None if result.asr_utterances is None else _mode(result.asr_utterances, mode)
+        files += write_report(replace(result, scenes=_mode(scenes, mode),
+                                      asr_utterances=utts), out / mode)
     summ = [summary_table(_mode(scenes, m), plan.methods, plan.metrics)
             .drop(columns=["n_interferer_positions"]).assign(steering=m) for m in modes]
     tables = {"fwsegsnr.csv": pd.concat(summ, ignore_index=True), "results.csv": scenes}
     if "asr" in plan.metrics:
-        tables["asr.csv"] = pd.concat([asr_table(_mode(scenes, m), plan.methods)
+        tables["asr.csv"] = pd.concat([asr_table(_mode(result.asr_utterances, m),
+                                                 plan.methods, plan.seed)
                                        .assign(steering=m) for m in modes], ignore_index=True)
     if result.doa is not None:
         tables["doa_errors.csv"] = result.doa
