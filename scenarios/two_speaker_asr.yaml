@@ -1,8 +1,13 @@
 # The two-speaker study of two_speaker.yaml with speech recognition: the metric 'asr'
-# recognises every target utterance (pocketsphinx, GRID grammar; sim/asr.py) in the
-# input, each beamformer's output and the ceilings (dry speech, target alone) and
-# writes asr.csv and asr.png (python -m sim.run scenarios/two_speaker_asr.yaml --quick).
-# Everything else is the same as in two_speaker.yaml.
+# deals the target's utterances out over the six interferer azimuths of each row, so
+# every scene recognises its own share (pocketsphinx, GRID grammar; sim/asr.py,
+# sim/study/asr.py) in the input, each beamformer's output and the ceilings (dry
+# speech, target alone), and writes asr_utterances.csv, asr.csv (bootstrap intervals by
+# utterance), asr_differences.csv, asr.md and asr.png. The 366 s of speech hold 206
+# utterances that fit every channel, i.e. 206 per row and repetition. The committed
+# report (reports/asr) is the full run with one repetition, which fits the time of a
+# shared 2-core machine: python -m sim.run scenarios/two_speaker_asr.yaml --repetitions 1
+# --out reports/asr (docs/measurements.md). Everything else is as in two_speaker.yaml.
 # The two-speaker study (Barfuss et al., HSCMA 2017): a 12-microphone robot head in a
 # reverberant lab room, one target talker and one interfering talker, RLSFI beamformers
 # designed in 1-D (horizontal ring) and 2-D (full sphere). Units are in the key names:

@@ -16,7 +16,9 @@ Which interval fits which figure:
   resamples whole utterances and keeps that correlation; Wilson's score interval
   (:func:`proportion_interval`) holds for independent trials only;
 * a difference between two signals scored on the same material is paired: the t
-  interval of the per-repetition differences (:func:`mean_interval` of them);
+  interval of the per-repetition differences (:func:`mean_interval` of them); for
+  recognition, the per-utterance differences of hits resampled by utterance
+  (:func:`cluster_interval`);
 * "does not change" is an equivalence test, two one-sided t tests against a stated
   margin (:func:`equivalent`).
 """

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib.util
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -118,6 +120,26 @@ def test_each_scene_scores_its_own_utterances_once(run):
     img = u[u.signal == "rlsfi_1d_target_image"].pivot_table(
         index=["repetition", "utterance"], columns="theta_int_deg", values="word_hits")
     assert (img[90.0] == img[73.3]).all()
+
+
+def test_seed_agreement_split_half_keeps_every_scene(run):
+    res, out, base = run
+    tool = ROOT / "tools" / "seed_agreement.py"
+    spec = importlib.util.spec_from_file_location("seed_agreement", tool)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    a, b = mod.split_half(res.asr_utterances, METHODS)
+    n_fit = res.info["asr_utterances_per_signal"]["target"]
+    assert (a.n_utterances + b.n_utterances == n_fit).all() and (a.n_utterances > 0).all()
+    cmd = [sys.executable, str(tool), str(base / "asr.yaml"), "--split-half"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}        # this checkout's sim, as tools/ use
+    p = subprocess.run(cmd + [str(out)], cwd=ROOT, capture_output=True, text=True,
+                       timeout=120, env=env)
+    assert p.returncode in (0, 1) and "14 rows" in p.stdout, p.stderr
+    p = subprocess.run(cmd + [str(base / "nothing")], cwd=ROOT, capture_output=True,
+                       text=True, timeout=120, env=env)
+    assert p.returncode == 2 and "asr_utterances.csv" in p.stderr
+    assert "Traceback" not in p.stderr
 
 
 def test_asr_separates_input_and_2d_and_ceilings_bound_the_mixtures(run):

@@ -13,6 +13,12 @@ when the agreement is below ``--min-agree`` or the median half-width above
     PYTHONPATH=. python tools/seed_agreement.py scenarios/two_speaker.yaml --seeds 2017 7
     PYTHONPATH=. python tools/seed_agreement.py scenarios/two_speaker_asr.yaml --asr \\
         --seeds 2017 7 --out-dir out/seed_agreement_asr
+
+``--split-half REPORT`` runs nothing: it splits the utterances of a report's
+``asr_utterances.csv`` into two halves of different utterances (blocks of as many
+consecutive utterances as a row has scenes, alternately, so each half keeps every
+scene) and compares the two halves' ``asr.csv`` rows the same way: the intervals'
+calibration for the utterance sampling alone, at one seed's room and draws.
 """
 
 from __future__ import annotations
@@ -21,9 +27,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from sim.checks import writable_dir
 from sim.cli import Parser, run_cli
+from sim.evaluate.plan import study_plan
 from sim.scenario import load_scenario
 from sim.stats import Interval, intervals_agree
 from sim.study import run_study
@@ -55,6 +63,27 @@ def agreement(a, b, mode: str = "gains") -> tuple[float, float, int]:
     return float(np.mean(ok)), float(np.median(half)), len(m)
 
 
+def split_half(utterances: pd.DataFrame, methods) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The :func:`sim.study.asr.asr_table` s of two halves of a report's utterances
+    (module docstring)."""
+    scenes = utterances.groupby(["theta_int_deg", "target_azimuth_deg"]
+                                ).interferer_azimuth_deg.nunique().max()
+    half = (utterances.utterance // scenes) % 2
+    return tuple(asr_table(utterances[half == h], methods) for h in (0, 1))
+
+
+def _split_half_main(report: Path, methods, min_agree: float, bound: float) -> int:
+    path = report / "asr_utterances.csv"
+    if not path.is_file():
+        raise ValueError(f"--split-half: {path} not found; pass a report folder of a study "
+                         "with the metric asr (e.g. reports/asr)")
+    frac, half, n = agreement(*split_half(pd.read_csv(path), methods), mode="asr")
+    print(f"{report}: two halves of its utterances, asr: {n} rows, {100 * frac:.0f} % agree "
+          f"within their combined 95 % intervals (criterion >= {100 * min_agree:.0f} %); "
+          f"median half-width {half:.3f} (fraction) (criterion <= {bound:g})")
+    return 0 if frac >= min_agree and half <= bound else 1
+
+
 def main(argv=None) -> int:
     p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("scenario", help="a study scenario (YAML)")
@@ -65,14 +94,19 @@ def main(argv=None) -> int:
                    "have the metric asr) instead of gains.csv")
     p.add_argument("--out-dir", default=None, help="also write each run's tables there "
                    "(asr.csv / gains.csv per seed; default: nothing written)")
+    p.add_argument("--split-half", default=None, metavar="REPORT", help="compare two halves "
+                   "of REPORT/asr_utterances.csv instead of running (see above)")
     p.add_argument("--min-agree", type=float, default=0.8)
     p.add_argument("--max-half-width", type=float, default=None,
                    help="dB (default 0.6), with --asr a fraction (default 0.25)")
     args = p.parse_args(argv)
-    mode = "asr" if args.asr else "gains"
+    mode = "asr" if args.asr or args.split_half is not None else "gains"
     table_of, _, _, unit, bound = MODES[mode]
     bound = bound if args.max_half_width is None else args.max_half_width
     scenario = load_scenario(args.scenario)
+    if args.split_half is not None:
+        return _split_half_main(Path(args.split_half), study_plan(scenario).methods,
+                                args.min_agree, bound)
     if args.asr and "asr" not in scenario.metrics:
         raise ValueError(f"--asr: {args.scenario} has no metric asr (e.g. "
                          "scenarios/two_speaker_asr.yaml)")
@@ -87,6 +121,9 @@ def main(argv=None) -> int:
         if args.out_dir is not None:
             tables[-1].to_csv(Path(args.out_dir) / f"{mode}_seed{seed}.csv", index=False,
                               float_format="%.6f")
+            if run.asr_utterances is not None:
+                run.asr_utterances.to_csv(Path(args.out_dir) / f"asr_utterances_seed{seed}.csv",
+                                          index=False)
         reps = run.plan.repetitions
     frac, half, n = agreement(*tables, mode=mode)
     print(f"seeds {seeds[0]} and {seeds[1]}, {reps} repetitions each, {mode}: {n} rows, "

@@ -118,8 +118,9 @@ def write_study_page(result, out_dir, files: Sequence[Path]) -> list[Path]:
     if "asr.png" in names:
         sections.append(("Speech recognition", [
             Figure("asr.png", "Keyword accuracy (letter and digit) per target azimuth: bars "
-                   "for the input and each method, markers for the target alone through "
-                   "each channel and for the dry speech."), md("asr.md")]))
+                   "for the input and each method with their 95 % intervals (error bars: "
+                   "bootstrap by utterance), markers for the target alone through each "
+                   "channel and for the dry speech."), md("asr.md")]))
     if "fwsegsnr.png" in names:
         sections.append(("fwSegSNR", [
             Figure("fwsegsnr.png", "fwSegSNR per target azimuth (mean over the interferer "
@@ -150,8 +151,9 @@ def write_study_page(result, out_dir, files: Sequence[Path]) -> list[Path]:
         blocks.insert(0, f"The first {len(audio['clean']) / fs:g} s of each signal. The "
                       "tracks of a scene share one scale; the clean target has its own.")
         sections.append(("Listening", blocks))
-    data = [n for n in ("asr.csv", "fwsegsnr.csv", "results.csv", "design_wng_di.csv",
-                        "run_info.json") if n in names]
+    data = [n for n in ("asr.csv", "asr_differences.csv", "asr_utterances.csv",
+                        "fwsegsnr.csv", "results.csv", "design_wng_di.csv", "run_info.json")
+            if n in names]
     sections.append(("Files", [" ".join(f"[{n}]({n})" for n in data)]))
     intro = (f"Scenario `{plan.name}`: {info.get('n_scenes')} scenes, "
              f"{info.get('duration_s', 0):.1f} s of speech per source"
