@@ -9,7 +9,8 @@ from scipy.special import eval_legendre, j1, spherical_jn, spherical_yn
 from sofa_source import write_cap_sofa
 
 from sim.geometry import SPEED_OF_SOUND, Directions, fibonacci_grid
-from sim.head.sphere import RigidSphereHead, legendre_sum
+from sim.head.sphere import RigidSphereHead
+from sim.head.sphere_series import legendre_sum
 from sim.radiation.cap import CAP_PRESETS, SphericalCap, cap_preset
 from sim.radiation.measured import MeasuredPattern
 from sim.radiation.source import RadiatingSource

@@ -14,15 +14,8 @@ from sim.geometry import (
 )
 from sim.head.base import HeadModel
 from sim.head.freefield import free_field_transfer
-from sim.head.sphere import (
-    RigidSphereHead,
-    default_head,
-    nao_like_head,
-    legendre_sum,
-    series_terms,
-    sphere_coefficients,
-    static_limit,
-)
+from sim.head.sphere import RigidSphereHead, default_head, nao_like_head
+from sim.head.sphere_series import legendre_sum, series_terms, sphere_coefficients, static_limit
 
 A = 0.0875
 C = 343.0

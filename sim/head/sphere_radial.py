@@ -4,7 +4,7 @@ Physics
 -------
 Outside a rigid sphere of radius ``a`` (``r >= a``, and ``r < r_s`` for a point source at
 ``r_s``) the total field of order ``n`` has the radial function
-``b_n(kr) = j_n(kr) - j_n'(ka)/h_n'(ka) h_n(kr)`` (see :mod:`sim.head.sphere` for the
+``b_n(kr) = j_n(kr) - j_n'(ka)/h_n'(ka) h_n(kr)`` (see :mod:`sim.head.sphere_series` for the
 conventions). On the surface ``b_n(ka) = -1j/(x^2 h_n'(x))`` (``x = ka``), so the response
 at radius ``r = t a`` is the surface series with each coefficient multiplied by::
 

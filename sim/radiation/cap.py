@@ -2,7 +2,7 @@
 
 The classic model of a closed-box loudspeaker (the driver is the cap, the box the
 sphere) and of a talker (the mouth on the head). The series is the head's
-(:mod:`sim.head.sphere`): same time convention ``exp(+j w t)``, outgoing spherical
+(:mod:`sim.head.sphere_series`): same time convention ``exp(+j w t)``, outgoing spherical
 Hankel functions of the second kind ``h_n``, same recurrences.
 
 Physics
@@ -22,7 +22,7 @@ The outgoing field ``p = sum_n A_n h_n(kr) P_n`` with ``dp/dr = -j w rho v`` at
     p(r, theta) -> rho c exp(-jkr)/(kr) sum_n V_n j^n / h_n'(ka) P_n(cos theta).
 
 The head's plane-wave series coefficients are
-``c_n = (2n+1) j^n (-j) / (x^2 h_n'(x))`` (:func:`sim.head.sphere.sphere_coefficients`),
+``c_n = (2n+1) j^n (-j) / (x^2 h_n'(x))`` (:func:`sim.head.sphere_series.sphere_coefficients`),
 so ``j^n / h_n'(ka) = j x^2 c_n / (2n+1)`` and, dropping the common factor,
 the pattern normalised to its on-axis value (``P_n(1) = 1``) is::
 
@@ -38,8 +38,8 @@ front of the centre, the reference point of the source).
 Limits
 ------
 * ``ka -> 0``: only ``n = 0`` survives (``c_n = O(x^n)``), ``D -> 1``:
-  omnidirectional (:func:`sim.head.sphere.sphere_coefficients` returns the exact static
-  coefficients below ``ka = 1e-10``).
+  omnidirectional (:func:`sim.head.sphere_series.sphere_coefficients` returns the exact
+  static coefficients below ``ka = 1e-10``).
 * ``alpha = 180 deg`` (the whole sphere pulsates): ``b_n = 0`` for ``n >= 1``,
   ``D = 1`` at every frequency.
 * ``ka -> inf`` (geometrical acoustics): the radiation resistance tends to ``rho c``
@@ -73,7 +73,12 @@ import numpy as np
 
 from sim.checks import check_freqs, positive_number
 from sim.geometry import SPEED_OF_SOUND
-from sim.head.sphere import legendre_polynomials, legendre_sum, series_terms, sphere_coefficients
+from sim.head.sphere_series import (
+    legendre_polynomials,
+    legendre_sum,
+    series_terms,
+    sphere_coefficients,
+)
 
 __all__ = ["SphericalCap", "CAP_PRESETS", "cap_preset"]
 
