@@ -33,7 +33,9 @@ tracing (pra's ray directions are a deterministic Fibonacci set; its RNG is only
 in inside-tests), and the tail noise is seeded by the seed and the source position, so
 the same seed and source give the same array bit for bit.
 
-Materials are in :mod:`sim.room.materials`, mesh rooms in :mod:`sim.room.mesh`.
+Materials are in :mod:`sim.room.materials`, the walls (shoebox or mesh), the position
+checks and pra's room of them in :mod:`sim.room.geometry`, mesh rooms in
+:mod:`sim.room.mesh`.
 
 Defaults
 --------
@@ -54,17 +56,19 @@ Defaults
 from __future__ import annotations
 
 import copy
-import math
+from dataclasses import fields
 
 import numpy as np
 import pyroomacoustics as pra
 
-from sim.checks import check_memory, sampling_rate
+from sim.checks import sampling_rate
 from sim.geometry import DEFAULT_FS, SPEED_OF_SOUND, Directions
-from sim.limits import CLEARANCE_M, MIN_FS_HZ, SHOEBOX_WALLS, short_of, within
+from sim.limits import CLEARANCE_M, MIN_FS_HZ, SHOEBOX_WALLS, within
 from sim.radiation.source import RadiatingSource
 from sim.room.directivity import DIRECTIVITY_PATTERNS, SourceDirectivity, image_gains
 from sim.room.early import Arrivals, image_sources
+from sim.room.geometry import RoomGeometry, check_rotation, pra_room
+from sim.room.lengths import MODES, check_room_memory, rir_lengths
 from sim.room.materials import (
     absorption_for_t60,
     band_coeffs,
@@ -72,7 +76,6 @@ from sim.room.materials import (
     make_materials,
     t60_sabine,
 )
-from sim.room.mesh import load_room_mesh, mesh_polygons, mesh_wall_distance, polygon_area
 from sim.room.response import Acoustics, Pose, early_response, tail_response
 from sim.room.tail import diffuse_cross_spectra, tail_directions, tail_distance, tail_mixing
 
@@ -86,15 +89,6 @@ DEFAULT_HEAD_POSITION = (3.05, 2.45, 1.2)
 #: The study's reverberation time, s.
 DEFAULT_T60 = 0.4
 
-_MODES = ("hybrid", "ism", "anechoic")
-_HYBRID_ORDER = 3
-#: Memory per image source in pra's image model and ours (positions, damping per band,
-#: order, visibility, generator temporaries), bytes: an estimate on the safe side.
-_BYTES_PER_IMAGE = 400
-
-
-def _pow2(x: float) -> int:
-    return int(2 ** max(5, round(math.log2(max(x, 1.0)))))
 
 
 class HeadRoom:
@@ -169,11 +163,9 @@ class HeadRoom:
         # -- geometry ------------------------------------------------------------
         if mesh is not None and dimensions is not None:
             raise ValueError("give either dimensions (shoebox) or mesh, not both")
-        self._mesh = None
-        if mesh is not None:
-            self._init_mesh(mesh)
-        else:
-            self._init_shoebox(DEFAULT_DIMENSIONS if dimensions is None else dimensions)
+        self.geometry = (RoomGeometry.from_mesh(mesh) if mesh is not None else
+                         RoomGeometry.shoebox(DEFAULT_DIMENSIONS if dimensions is None
+                                              else dimensions))
 
         # -- octave bands (pra's, same parameters as inside pra.Room) -------------
         self.filter_bank = pra.AntoniOctaveFilterBank(
@@ -187,7 +179,7 @@ class HeadRoom:
         self._init_pose(head_position, head_rotation)
         # -- orders, lengths ---------------------------------------------------------
         self._init_lengths(max_order, rir_length_s)
-        self._check_memory()
+        check_room_memory(self.lengths, self.head.n_mics, self.fs, self.geometry.is_shoebox)
         self._init_ray_tracing(ray_tracing_params)
         # memoised, pose-independent results, shared with the posed() copies
         self._shared: dict = {}
@@ -200,8 +192,8 @@ class HeadRoom:
         if self.fs < MIN_FS_HZ:
             raise ValueError(f"fs = {self.fs} Hz is too low for the room model (its octave "
                              f"bands start at 125 Hz); pass fs >= {MIN_FS_HZ} Hz")
-        if mode not in _MODES:
-            raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.mode = mode
         if tail_method not in ("covariance", "directions"):
             raise ValueError(f"tail_method must be 'covariance' or 'directions', got {tail_method!r}")
@@ -228,7 +220,7 @@ class HeadRoom:
         if t60 is not None:
             absorption, self._sabine_order = absorption_for_t60(
                 self.t60_target, volume=self.volume, wall_areas=self.wall_areas, c=self.c,
-                dimensions=self.dimensions if self._mesh is None else None)
+                dimensions=self.dimensions if self.geometry.is_shoebox else None)
         self.materials = make_materials(absorption, scattering, self.wall_names,
                                         self.filter_bank)
         self.absorption = {w: band_coeffs(m.energy_absorption, self.filter_bank)
@@ -237,53 +229,25 @@ class HeadRoom:
     def _init_pose(self, head_position, head_rotation):
         """Check and set the head centre, m (clear of the walls), and its rotation."""
         if head_position is None:
-            if self._mesh is None and tuple(self.dimensions) == DEFAULT_DIMENSIONS:
+            if self.geometry.is_shoebox and tuple(self.dimensions) == DEFAULT_DIMENSIONS:
                 head_position = DEFAULT_HEAD_POSITION
             else:
                 raise ValueError("head_position is required")
         self.head_position = self._check_point(head_position, "head_position",
                                                self.head_radius + CLEARANCE_M)
-        R = np.asarray(head_rotation, dtype=float)
-        if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-6) \
-                or np.linalg.det(R) <= 0:
-            raise ValueError("head_rotation must be a 3x3 rotation matrix (orthonormal, det +1)")
-        self.head_rotation = R
+        self.head_rotation = check_rotation(head_rotation, "head_rotation")
 
     def _init_lengths(self, max_order, rir_length_s):
-        """The image-source order, the FFT sizes and the RIR length, s and samples."""
-        mode = self.mode
-        if max_order is not None and (int(max_order) != max_order or max_order < 0):
-            raise ValueError(f"max_order must be a non-negative integer, got {max_order!r}")
-        if mode == "anechoic":
-            self.max_order = 0
-        elif max_order is not None:
-            self.max_order = int(max_order)
-        elif mode == "hybrid":
-            self.max_order = _HYBRID_ORDER
-        else:
-            self.max_order = None           # "ism": from the RIR length, below
-
-        self.n_fft_short = _pow2(256 * self.fs / 16000)
-        self.pre_delay = self.n_fft_short // 4
-        self.n_fft_tail = _pow2(512 * self.fs / 16000)
-        self._diag = float(np.linalg.norm(self._bbox_dims()))
-        if rir_length_s is None:
-            if mode == "anechoic":
-                rir_length_s = self._diag / self.c + self.n_fft_short / self.fs
-            else:
-                t60max = float(np.max(self.t60_sabine)) if self.t60_target is None \
-                    else self.t60_target
-                rir_length_s = 1.2 * t60max + self._diag / self.c
-        if not (np.isfinite(rir_length_s) and rir_length_s > 0):
-            raise ValueError(f"rir_length_s must be positive, got {rir_length_s!r}")
-        self.rir_length_s = float(rir_length_s)
-        self.n_samples = int(math.ceil(self.rir_length_s * self.fs))
-        if self.max_order is None:
-            # Every image within the RIR: an image of order n lies at least
-            # (n - 1) x the smallest room dimension away, so images of an order above
-            # c T / L_min + 1 arrive after the RIR ends.
-            self.max_order = int(math.ceil(self.c * self.rir_length_s
-                                           / float(np.min(self._bbox_dims())))) + 1
+        """The image-source order, the FFT sizes and the RIR length, s and samples
+        (:func:`sim.room.lengths.rir_lengths`), set as attributes of the same names."""
+        t60_max = None
+        if rir_length_s is None and self.mode != "anechoic":
+            t60_max = float(np.max(self.t60_sabine)) if self.t60_target is None \
+                else self.t60_target
+        self.lengths = rir_lengths(self.mode, self.fs, self.c, self._bbox_dims(), t60_max,
+                                   max_order, rir_length_s)
+        for f in fields(self.lengths):
+            setattr(self, f.name, getattr(self.lengths, f.name))
 
     def _init_ray_tracing(self, ray_tracing_params):
         """pyroomacoustics' ray-tracing parameters: ours, updated by the known keys given."""
@@ -297,70 +261,32 @@ class HeadRoom:
             rt.update(ray_tracing_params)
         self.ray_tracing_params = rt
 
-    def _check_memory(self):
-        """Refuse an image-source order or an RIR length whose arrays cannot fit."""
-        n = self.max_order if self._mesh is None else 0
-        images = (2 * n + 1) * (2 * n * n + 2 * n + 3) / 3      # lattice points, |i|+|j|+|k| <= n
-        check_memory(images * _BYTES_PER_IMAGE,
-                     f"image sources up to order {self.max_order} ({images:.3g} images; "
-                     "room.max_order)", "pass a smaller room.max_order")
-        check_memory(4 * 8 * self.n_samples * self.head.n_mics,
-                     f"RIRs of {self.rir_length_s:g} s x {self.head.n_mics} microphones at "
-                     f"{self.fs} Hz (room.t60_s or the absorption sets the length)",
-                     "pass a shorter T60 or more absorption")
-
     # ------------------------------------------------------------------ geometry
-    def _init_shoebox(self, dimensions):
-        d = np.asarray(dimensions, dtype=float)
-        if d.shape != (3,) or not np.all(np.isfinite(d)) or np.any(d <= 0):
-            raise ValueError(f"dimensions must be three positive lengths in m, got {dimensions!r}")
-        self.dimensions = d
-        self.wall_names = list(SHOEBOX_WALLS)
-        lx, ly, lz = d
-        self.volume = float(lx * ly * lz)
-        self.wall_areas = {"west": ly * lz, "east": ly * lz, "south": lx * lz,
-                           "north": lx * lz, "floor": lx * ly, "ceiling": lx * ly}
+    @property
+    def dimensions(self) -> np.ndarray | None:
+        """Shoebox size (Lx, Ly, Lz), m; None in a mesh room."""
+        return self.geometry.dimensions
 
-    def _init_mesh(self, mesh):
-        mesh = load_room_mesh(mesh)
-        self._mesh = mesh
-        self.dimensions = None
-        polys = mesh_polygons(mesh)
-        self._polygons = polys
-        self.wall_names = [f"wall{i}" for i in range(len(polys))]
-        self.volume = float(mesh.volume)
-        self.wall_areas = {n: polygon_area(p) for n, p in zip(self.wall_names, polys)}
-        self._triangles = mesh.triangles.copy()
+    @property
+    def wall_names(self) -> list:
+        """The walls' names (``SHOEBOX_WALLS``, or ``wall0``, ... of a mesh)."""
+        return self.geometry.wall_names
+
+    @property
+    def volume(self) -> float:
+        """Room volume, m^3."""
+        return self.geometry.volume
+
+    @property
+    def wall_areas(self) -> dict:
+        """Wall name -> area, m^2."""
+        return self.geometry.wall_areas
 
     def _bbox_dims(self):
-        if self._mesh is None:
-            return self.dimensions
-        lo, hi = self._mesh.bounds
-        return hi - lo
-
-    def _wall_distance(self, p):
-        if self._mesh is None:
-            return float(min(np.min(p), np.min(self.dimensions - p)))
-        return mesh_wall_distance(self._triangles, p)
-
-    def _inside(self, p):
-        if self._mesh is None:
-            return bool(np.all(p > 0) and np.all(p < self.dimensions))
-        return bool(self._pra_room(0, False).is_inside(p, include_borders=False))
+        return self.geometry.bbox_dims()
 
     def _check_point(self, p, name, clearance):
-        p = np.asarray(p, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"{name} must be a 3-vector in metres, got {p!r}")
-        where = (f"the {self.dimensions[0]:g} x {self.dimensions[1]:g} x "
-                 f"{self.dimensions[2]:g} m shoebox" if self._mesh is None else "the room mesh")
-        if not self._inside(p):
-            raise ValueError(f"{name} {p.tolist()} is outside {where}")
-        dw = self._wall_distance(p)
-        if short_of(dw, clearance):
-            raise ValueError(f"{name} {p.tolist()} is {dw:.3f} m from a wall of {where}; "
-                             f"it needs at least {clearance:.3f} m")
-        return p
+        return self.geometry.check_point(p, name, clearance)
 
     @property
     def t60_sabine(self) -> np.ndarray:
@@ -370,17 +296,8 @@ class HeadRoom:
     # ------------------------------------------------------------------ pra rooms
     def _pra_room(self, max_order, ray_tracing, air=None):
         air = self.air_absorption if air is None else air
-        kw = dict(fs=self.fs, max_order=int(max_order), air_absorption=air,
-                  ray_tracing=ray_tracing, use_rand_ism=False)
-        if self._mesh is None:
-            room = pra.ShoeBox(self.dimensions, materials=dict(self.materials), **kw)
-        else:
-            walls = []
-            for name, poly in zip(self.wall_names, self._polygons):
-                m = self.materials[name]
-                walls.append(pra.wall_factory(np.ascontiguousarray(poly.T, dtype=np.float32),
-                                              m.absorption_coeffs, m.scattering_coeffs, name))
-            room = pra.Room(walls, **kw)
+        room = pra_room(self.geometry, self.materials, fs=self.fs, max_order=int(max_order),
+                        air_absorption=air, ray_tracing=ray_tracing, use_rand_ism=False)
         room.set_sound_speed(self.c)
         if ray_tracing:
             room.set_ray_tracing(**self.ray_tracing_params)
@@ -435,7 +352,7 @@ class HeadRoom:
         if acoustics is None:
             acoustics = room.acoustics(s, tail=False)
         elif not np.array_equal(acoustics.source, s) or (
-                self._mesh is not None
+                not self.geometry.is_shoebox
                 and not np.array_equal(acoustics.head_position, room.head_position)):
             raise ValueError("acoustics: computed for another source position (or, in a "
                              "mesh room, another head position); pass acoustics(source)")
@@ -483,7 +400,7 @@ class HeadRoom:
                             f"None, got {type(directivity).__name__}")
         if directivity is None or directivity.is_omni:
             return None
-        if self._mesh is not None:
+        if not self.geometry.is_shoebox:
             name = getattr(directivity, "pattern", None) or directivity.name
             raise ValueError(f"directivity {name!r}: directional sources are "
                              "not supported in mesh rooms (only in shoeboxes); use pattern "
@@ -511,12 +428,7 @@ class HeadRoom:
             r.head_position = self._check_point(position, "head position",
                                                 self.head_radius + CLEARANCE_M)
         if rotation is not None:
-            R = np.asarray(rotation, dtype=float)
-            if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-6) \
-                    or np.linalg.det(R) <= 0:
-                raise ValueError("head rotation must be a 3x3 rotation matrix "
-                                 "(orthonormal, det +1)")
-            r.head_rotation = R
+            r.head_rotation = check_rotation(rotation, "head rotation")
         return r
 
     def acoustics(self, source_position, tail: bool = True, *,
