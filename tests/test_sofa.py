@@ -154,7 +154,7 @@ def test_kemar_interpolation(kemar, tmp_path):
     f = np.arange(100, 4001, 100.0)
     idx = np.arange(0, 710, 37)
     ref = kemar.transfer(f, kemar.directions[idx])
-    np.testing.assert_array_equal(ref, kemar._measured(f, idx))
+    np.testing.assert_array_equal(ref, kemar.grid.measured(f, idx))
     # SH fit on a file without 40 held-out directions reproduces them
     s = sofar.read_sofa(str(KEMAR), verbose=False)
     held = np.zeros(710, bool)

@@ -1,7 +1,8 @@
 """Measured (or exported) heads stored as SOFA (AES69) files.
 
 :class:`SofaHead` reads a SOFA file and follows the :class:`~sim.head.base.HeadModel`
-protocol (interpolation: nearest or spherical harmonics); :func:`write_sofa`
+protocol (interpolation, nearest or spherical harmonics, in :mod:`sim.head.sofa_interp`);
+:func:`write_sofa`
 (:mod:`sim.head.sofa_write`) exports any head model as a SimpleFreeFieldHRIR file. The
 SOFA variable readers shared by both are in :mod:`sim.head.sofa_format`.
 
@@ -65,13 +66,13 @@ from pathlib import Path
 
 import numpy as np
 from scipy.signal import resample_poly
-from scipy.spatial import cKDTree
 
 from sim.checks import check_freqs, sampling_rate
 from sim.geometry import SPEED_OF_SOUND, Directions
 from sim.head.base import check_distance
 from sim.head.sofa_format import (DELAY_ATTRIBUTE, SOURCE_MODEL_ATTRIBUTE, _array,
                                   _positions, _read_sofar, _sofa_to_ours)
+from sim.head.sofa_interp import MeasuredGrid, default_sh_order, group_delay_and_level
 from sim.head.sofa_write import write_sofa
 
 __all__ = ["SofaHead", "write_sofa", "SUPPORTED_CONVENTIONS"]
@@ -80,52 +81,6 @@ __all__ = ["SofaHead", "write_sofa", "SUPPORTED_CONVENTIONS"]
 SUPPORTED_CONVENTIONS = ("SimpleFreeFieldHRIR", "GeneralFIR",
                          "SimpleFreeFieldHRTF", "GeneralTF", "SimpleFreeFieldTF")
 _TF_CONVENTIONS = ("SimpleFreeFieldHRTF", "GeneralTF", "SimpleFreeFieldTF")
-
-_GD_BAND_HZ = (300.0, 1500.0)     # band of the low-frequency group delay estimate
-_GAIN_BAND_HZ = (300.0, 1000.0)   # band of the level normalisation
-_COVERAGE_FACTOR = 1.5            # coverage radius in units of the grid spacing
-_MAX_DEFAULT_SH_ORDER = 15
-
-
-# ----------------------------------------------------------------------------- helpers
-def _sh_basis(order: int, directions: Directions) -> np.ndarray:
-    """Complex spherical harmonics up to ``order``, shape (M, (order + 1)**2)."""
-    from scipy import special
-
-    n_list, m_list = [], []
-    for n in range(order + 1):
-        for m in range(-n, n + 1):
-            n_list.append(n)
-            m_list.append(m)
-    n_arr = np.array(n_list)[None, :]
-    m_arr = np.array(m_list)[None, :]
-    th = directions.theta[:, None]
-    ph = directions.phi[:, None]
-    if hasattr(special, "sph_harm_y"):
-        return special.sph_harm_y(n_arr, m_arr, th, ph)
-    return special.sph_harm(m_arr, n_arr, ph, th)  # scipy < 1.15 argument order
-
-
-def _group_delay_and_level(ir: np.ndarray, fs: float):
-    """Per-IR low-frequency group delay (samples) and band RMS magnitude of all IRs."""
-    L = ir.shape[-1]
-    nfft = max(4096, 1 << int(math.ceil(math.log2(4 * L))))
-    spec = np.fft.rfft(ir, nfft, axis=-1)
-    f = np.fft.rfftfreq(nfft, 1.0 / fs)
-    lo, hi = min(_GD_BAND_HZ[0], 0.05 * fs), min(_GD_BAND_HZ[1], 0.25 * fs)
-    band = (f >= lo) & (f <= hi)
-    # Unwrap from DC upwards so that the band's phase is continuous.
-    upto = np.nonzero(band)[0][-1] + 1
-    phase = np.unwrap(np.angle(spec[..., :upto]), axis=-1)[..., band[:upto]]
-    fb = f[band]
-    fc = fb - fb.mean()
-    slope = (phase - phase.mean(axis=-1, keepdims=True)) @ fc / np.sum(fc ** 2)
-    gd = -slope / (2 * np.pi) * fs
-    glo, ghi = min(_GAIN_BAND_HZ[0], 0.05 * fs), min(_GAIN_BAND_HZ[1], 0.2 * fs)
-    gband = (f >= glo) & (f <= ghi)
-    level = float(np.sqrt(np.mean(np.abs(spec[..., gband]) ** 2)))
-    return gd, level
-
 
 # ---------------------------------------------------------------------------- SofaHead
 class SofaHead:
@@ -215,12 +170,13 @@ class SofaHead:
         self.c = float(c)
         self._sh_reg = float(sh_regularization)
         self._load()
-        m = self.directions.n
         if sh_order is None:
-            sh_order = max(0, min(_MAX_DEFAULT_SH_ORDER, int(math.isqrt(m)) - 1))
+            sh_order = default_sh_order(self.directions.n)
         self.sh_order = int(sh_order)
-        self._sh_matrix = None
-        self._tau = None
+        self.grid = MeasuredGrid(self.directions, self.hrirs, self.fs, self.delay,
+                                 self.sh_order, self._sh_reg)
+        self.grid_spacing = self.grid.grid_spacing
+        self.coverage_limit = self.grid.coverage_limit
 
     # -- reading ---------------------------------------------------------------------
     def _load(self):
@@ -255,7 +211,7 @@ class SofaHead:
         tau0, gain = self._common_delay_and_gain(s, path, ir, ir_delay, d_min, fs_file)
         self.removed_delay = (tau0 + d_min) / fs_file
         self.gain = gain
-        self._resample_and_index(ir, gain, tau0, fs_file, n_dir)
+        self._resample(ir, gain, tau0, fs_file)
 
     def _read_tf(self, s, path):
         """A TF convention's spectra as impulse responses (M, R, n_time), the file's
@@ -366,7 +322,7 @@ class SofaHead:
                                  "number") from None
             gain = 1.0
         else:
-            gd, level = _group_delay_and_level(ir, fs_file)
+            gd, level = group_delay_and_level(ir, fs_file)
             lead = (self.directions.vectors @ self.mic_positions.T) / self.c * fs_file
             tau0 = float(np.mean(gd + lead))
             if not level > 0:
@@ -374,9 +330,8 @@ class SofaHead:
             gain = 1.0 / level
         return tau0, gain
 
-    def _resample_and_index(self, ir, gain, tau0, fs_file, n_dir):
-        """Resample the aligned responses to ``fs``; set ``hrirs``, ``delay``, the
-        direction tree, ``grid_spacing`` (rad) and ``coverage_limit``."""
+    def _resample(self, ir, gain, tau0, fs_file):
+        """Resample the aligned responses to ``fs``; set ``hrirs`` and ``delay``."""
         frac = (Fraction(self.fs).limit_denominator(10 ** 6)
                 / Fraction(fs_file).limit_denominator(10 ** 6)).limit_denominator(5000)
         up_, down = frac.numerator, frac.denominator
@@ -389,14 +344,6 @@ class SofaHead:
             hr = resample_poly(padded, up_, down, axis=-1) * (down / up_)
         self.hrirs = np.ascontiguousarray(hr * gain)
         self.delay = (tau0 + pad) / fs_file
-        self._tree = cKDTree(self.directions.vectors)
-        if n_dir > 1:
-            dd, _ = self._tree.query(self.directions.vectors, k=2)
-            nn = 2 * np.arcsin(np.clip(dd[:, 1] / 2, 0, 1))
-            self.grid_spacing = float(np.percentile(nn, 95))
-        else:
-            self.grid_spacing = 0.0
-        self.coverage_limit = _COVERAGE_FACTOR * self.grid_spacing
 
     @staticmethod
     def _mrn(a: np.ndarray, path, name) -> np.ndarray:
@@ -417,32 +364,7 @@ class SofaHead:
     def covered(self, directions: Directions) -> np.ndarray:
         """Boolean mask (M,): True where a direction is within :attr:`coverage_limit`
         of a measured direction."""
-        return self._nearest(directions)[1] <= self.coverage_limit + 1e-12
-
-    def _nearest(self, directions: Directions):
-        if not isinstance(directions, Directions):
-            raise ValueError("directions must be a sim.geometry.Directions")
-        dd, idx = self._tree.query(directions.vectors, k=1)
-        ang = 2 * np.arcsin(np.clip(dd / 2, 0, 1))
-        return np.atleast_1d(idx), np.atleast_1d(ang)
-
-    def _measured(self, f: np.ndarray, index=None) -> np.ndarray:
-        """Transfer at measured directions, shape (F, M_sel, N)."""
-        h = self.hrirs if index is None else self.hrirs[index]
-        m, n, L = h.shape
-        t = np.arange(L) / self.fs - self.delay
-        e = np.exp(-2j * np.pi * f[:, None] * t[None, :])          # (F, L)
-        return (e @ h.reshape(m * n, L).T).reshape(f.size, m, n)
-
-    def _sh_operator(self) -> np.ndarray:
-        if self._sh_matrix is None:
-            y = _sh_basis(self.sh_order, self.directions)              # (Mm, Q)
-            gram = y.conj().T @ y
-            deg = np.concatenate([[n] * (2 * n + 1) for n in range(self.sh_order + 1)])
-            lam = self._sh_reg * np.linalg.eigvalsh(gram).max()
-            reg = lam * np.diag(1.0 + deg * (deg + 1.0))
-            self._sh_matrix = np.linalg.solve(gram + reg, y.conj().T)   # (Q, Mm)
-        return self._sh_matrix
+        return self.grid.nearest(directions)[1] <= self.coverage_limit + 1e-12
 
     def transfer(self, freqs_hz, directions: Directions, distance=None) -> np.ndarray:
         """Transfer functions, complex, shape (F, M, N); see the module docstring.
@@ -453,7 +375,7 @@ class SofaHead:
         if np.any(f > self.fs / 2 * (1 + 1e-12)):
             raise ValueError(f"frequencies up to {f.max():g} Hz requested, above the "
                              f"Nyquist frequency {self.fs / 2:g} Hz of fs = {self.fs:g} Hz")
-        idx, ang = self._nearest(directions)
+        idx, ang = self.grid.nearest(directions)
         check_distance(distance, directions.n)
         outside = ang > self.coverage_limit + 1e-12
         if np.any(outside):
@@ -469,23 +391,8 @@ class SofaHead:
             warnings.warn(msg + f" Values there are extrapolated ({self.interpolation}).",
                           UserWarning, stacklevel=2)
         if self.interpolation == "nearest":
-            uniq, inv = np.unique(idx, return_inverse=True)
-            return self._measured(f, uniq)[:, inv.ravel(), :]
-        op = self._sh_operator()
-        tau_meas = self._toa()                                          # (Mm, N) s
-        y_req = _sh_basis(self.sh_order, directions)                    # (M, Q)
-        tau_req = (y_req @ (op @ tau_meas)).real                        # (M, N)
-        w = 2j * np.pi * f[:, None, None]
-        x = self._measured(f) * np.exp(w * tau_meas[None])              # (F, Mm, N)
-        coef = np.matmul(op[None], x)                                   # (F, Q, N)
-        return np.matmul(y_req[None], coef) * np.exp(-w * tau_req[None])
-
-    def _toa(self) -> np.ndarray:
-        """Per-IR arrival time (s, relative to the reference): low-frequency group delay."""
-        if self._tau is None:
-            gd, _ = _group_delay_and_level(self.hrirs, self.fs)
-            self._tau = gd / self.fs - self.delay
-        return self._tau
+            return self.grid.nearest_transfer(f, idx)
+        return self.grid.sh_transfer(f, directions)
 
     @property
     def mic_positions_m(self) -> np.ndarray:
