@@ -14,8 +14,9 @@ from beamforming.polynomial import (
     design_rlsfip,
     steer_output,
 )
+from beamforming.polynomial_ipm import prototype_rhs, quad_objective
 from beamforming.polynomial_methods import steered_design
-from beamforming.polynomial_solver import prototype_rhs, quad_objective, solve_rlsfip
+from beamforming.polynomial_solver import solve_rlsfip
 from beamforming.registry import default_transfer
 from beamforming.rlsfi import design_rlsfi, gram
 from sim.geometry import Directions, ring_grid, sphere_grid

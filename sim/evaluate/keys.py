@@ -33,6 +33,7 @@ DESIGN_MODULES = ("beamforming.beamformer", "beamforming.registry", "beamforming
                   "beamforming.rlsfi_fast", "beamforming.rlsfi_cvxpy",
                   "beamforming.desired", "beamforming.fir", "beamforming.measures",
                   "beamforming.polynomial", "beamforming.polynomial_solver",
+                  "beamforming.polynomial_ipm", "beamforming.polynomial_cvxpy",
                   "beamforming.polynomial_direct")
 
 _CODE_FP: dict[str, str] = {}
