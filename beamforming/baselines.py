@@ -31,7 +31,7 @@ def das_weights(d) -> np.ndarray:
 
 def free_field_model(head) -> FreeFieldArray:
     """The head's microphones without the head, at the head's default source distance."""
-    return FreeFieldArray(np.asarray(head.mic_positions), getattr(head, "source_distance", None))
+    return FreeFieldArray(np.asarray(head.mic_positions_m), getattr(head, "source_distance", None))
 
 
 @register("das", description="delay-and-sum matched to the head, conj(d)/||d||^2 "

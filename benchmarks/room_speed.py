@@ -44,7 +44,7 @@ def run_pra(room_h: HeadRoom, src):
     room = pra.ShoeBox(list(DEFAULT_DIMENSIONS), fs=room_h.fs, materials=pra.Material(alpha),
                        max_order=room_h.max_order, ray_tracing=True)
     room.set_ray_tracing(**room_h.ray_tracing_params)
-    mics = room_h.head_position + room_h.head.mic_positions @ room_h.head_rotation.T
+    mics = room_h.head_position + room_h.head.mic_positions_m @ room_h.head_rotation.T
     room.add_microphone_array(mics.T)
     room.add_source(src)
     room.compute_rir()

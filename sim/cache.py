@@ -19,7 +19,7 @@ result depends on::
   models may appear; :func:`canonical` turns them into plain JSON (arrays by a hash
   of their dtype, shape and bytes; floats by ``repr``, which round-trips exactly).
 * A head model enters through :func:`head_fingerprint`: a hash of its class name,
-  its ``mic_positions`` and its ``transfer`` at fixed probe frequencies and
+  its ``mic_positions_m`` and its ``transfer`` at fixed probe frequencies and
   directions. That is generic for any :class:`~sim.head.HeadModel` -- two heads that
   answer the probes identically are treated as the same head.
 * Code: callers may add :func:`code_fingerprint` of the modules that compute the
@@ -120,7 +120,7 @@ def canonical(obj: Any) -> Any:
     scalars; floats -> ``{"f": repr}`` (exact, and distinguishes 1 from 1.0 only by
     value: ``1`` and ``1.0`` hash the same); arrays -> ``{"array": sha256, ...}``;
     :class:`~sim.geometry.Directions` -> its arrays; :class:`pathlib.Path` -> str;
-    head models (anything with ``transfer`` and ``mic_positions``) ->
+    head models (anything with ``transfer`` and ``mic_positions_m``) ->
     :func:`head_fingerprint`; dataclasses -> their fields.
     """
     from dataclasses import fields, is_dataclass
@@ -149,7 +149,7 @@ def canonical(obj: Any) -> Any:
         return {str(k): canonical(v) for k, v in sorted(obj.items(), key=lambda kv: str(kv[0]))}
     if isinstance(obj, (list, tuple)):
         return [canonical(v) for v in obj]
-    if hasattr(obj, "transfer") and hasattr(obj, "mic_positions"):
+    if hasattr(obj, "transfer") and hasattr(obj, "mic_positions_m"):
         return {"head": head_fingerprint(obj)}
     if is_dataclass(obj) and not isinstance(obj, type):
         return {"dataclass": type(obj).__name__,
@@ -176,7 +176,7 @@ _HEAD_FP_MEMO: dict[int, tuple[Any, str]] = {}
 def head_fingerprint(head) -> str:
     """Content fingerprint of any head model (SHA-256 hex).
 
-    Hashes the class name, ``mic_positions`` and ``head.transfer`` at 8 fixed probe
+    Hashes the class name, ``mic_positions_m`` and ``head.transfer`` at 8 fixed probe
     frequencies (125 Hz .. 7.9 kHz) and 16 fixed directions (Fibonacci lattice), with
     the model's default source distance. Values are rounded to 10 significant
     digits first, so the fingerprint does not depend on last-bit floating-point
@@ -190,7 +190,7 @@ def head_fingerprint(head) -> str:
     import warnings
 
 
-    pos = np.asarray(head.mic_positions, dtype=float)
+    pos = np.asarray(head.mic_positions_m, dtype=float)
     freqs = np.asarray(_PROBE_FREQS_HZ)
     fs = getattr(head, "fs", None)
     if fs is not None:                       # sampled models accept f <= fs/2 only

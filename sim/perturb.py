@@ -73,7 +73,7 @@ def perturb_mic_positions(head, position_std_m: float, seed: int):
         if std > 0.05:
             raise ValueError(f"position_std_m = {std:g} m is absurd for a head array; pass "
                              "a few millimetres")
-        pos = head.mic_positions + rng.standard_normal(head.mic_positions.shape) * std
+        pos = head.mic_positions_m + rng.standard_normal(head.mic_positions_m.shape) * std
         return FreeFieldArray(pos, head.source_distance, head.c)
     raise ValueError(f"microphone position errors need a model head (sphere or free field); "
                      f"a {type(head).__name__} is measured and cannot be perturbed: set the "

@@ -50,7 +50,7 @@ def test_fixed_methods_through_the_registry(head, method):
 
 def test_das_on_a_free_field_array_has_wng_10_log_n(head):
     # |d_n| = 1 for plane waves in free field, so ||d||^2 = N
-    ff = FreeFieldArray(head.mic_positions)
+    ff = FreeFieldArray(head.mic_positions_m)
     w = design_weights("das", ff, FREQS, LOOK)
     np.testing.assert_allclose(white_noise_gain(w, ff, FREQS, LOOK), 10 * np.log10(12),
                                atol=1e-12)                   # measured 1.8e-15 dB

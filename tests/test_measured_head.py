@@ -245,7 +245,7 @@ def _every_head(tmp_path):
     sofa = tmp_path / "h.sofa"
     write_sofa(RigidSphereHead(mic_directions=Directions.from_degrees([0, 180], [90, 90])),
                sofa, sphere_grid(30.0), 16000)
-    heads = [nao_like_head(), FreeFieldArray(nao_like_head().mic_positions),
+    heads = [nao_like_head(), FreeFieldArray(nao_like_head().mic_positions_m),
              SofaHead(sofa), measured_head(_write_csv(tmp_path / "p.csv", _synthetic(n=6))),
              measured_head(tmp_path / "p.csv", placement="exact"),
              make_head("freefield", positions_file=tmp_path / "p.csv")]

@@ -13,31 +13,31 @@ def test_sphere_mics_stay_on_the_sphere_with_the_asked_spread():
     d2 = []
     for seed in range(300):
         p = perturb_mic_positions(head, 0.002, seed)
-        np.testing.assert_allclose(np.linalg.norm(p.mic_positions, axis=1), head.radius,
+        np.testing.assert_allclose(np.linalg.norm(p.mic_positions_m, axis=1), head.radius,
                                    rtol=1e-12)
-        d2.append(np.sum((p.mic_positions - head.mic_positions) ** 2, axis=1))
+        d2.append(np.sum((p.mic_positions_m - head.mic_positions_m) ** 2, axis=1))
     # tangential std 2 mm per axis: E|displacement|^2 = 2 std^2 = 8 mm^2 (to first order;
     # the projection onto the sphere shortens it by ~std^2 / r^2 = 0.05 %); 3600 draws:
     # measured ratio 0.99x, sampling error ~2.4 %
     assert abs(np.mean(d2) / (2 * 0.002 ** 2) - 1) < 0.05
     assert perturb_mic_positions(head, 0.0, 1) is head
     a, b = perturb_mic_positions(head, 0.002, 7), perturb_mic_positions(head, 0.002, 7)
-    np.testing.assert_array_equal(a.mic_positions, b.mic_positions)
+    np.testing.assert_array_equal(a.mic_positions_m, b.mic_positions_m)
     assert a.source_distance == head.source_distance
 
 
 def test_free_field_and_refusals():
-    ff = FreeFieldArray(default_head().mic_positions)
+    ff = FreeFieldArray(default_head().mic_positions_m)
     p = perturb_mic_positions(ff, 0.001, 0)
-    assert p.mic_positions.shape == (12, 3) and not np.array_equal(p.mic_positions,
-                                                                   ff.mic_positions)
+    assert p.mic_positions_m.shape == (12, 3) and not np.array_equal(p.mic_positions_m,
+                                                                   ff.mic_positions_m)
     with pytest.raises(ValueError, match="position_std_m"):
         perturb_mic_positions(default_head(), -1.0, 0)
     with pytest.raises(ValueError, match="quarter of the head radius"):
         perturb_mic_positions(default_head(), 0.05, 0)
 
     class Measured:
-        mic_positions = np.zeros((2, 3))
+        mic_positions_m = np.zeros((2, 3))
 
     with pytest.raises(ValueError, match="Measured is measured"):
         perturb_mic_positions(Measured(), 0.001, 0)

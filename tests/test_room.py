@@ -137,7 +137,7 @@ def test_tail_energy_matches_histogram():
 # ----------------------------------------------------------------------- coherence
 def test_tail_coherence_is_diffuse(head, hybrid_room):
     room = hybrid_room
-    pos = head.mic_positions
+    pos = head.mic_positions_m
     dist = np.linalg.norm(pos[:, None] - pos[None], axis=2)
     iu = np.triu_indices(len(pos), 1)
     near = (iu[0][np.argmin(dist[iu])], iu[1][np.argmin(dist[iu])])

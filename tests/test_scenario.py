@@ -462,7 +462,7 @@ def test_build_heads(tmp_path):
     d = _sources_dict()
     h = build_head(parse_scenario(d))
     assert isinstance(h, RigidSphereHead) and h.n_mics == 12
-    np.testing.assert_allclose(h.mic_positions, nao_like_head().mic_positions)
+    np.testing.assert_allclose(h.mic_positions_m, nao_like_head().mic_positions_m)
     assert h.source_distance == nao_like_head().source_distance == 1.1   # as measured in the study
     d["head"]["design_distance_m"] = None
     assert build_head(parse_scenario(d)).source_distance is None         # plane waves
@@ -474,7 +474,7 @@ def test_build_heads(tmp_path):
     d["head"]["radius_m"] = 0.05
     h = build_head(parse_scenario(d))
     assert isinstance(h, FreeFieldArray) and h.n_mics == 3
-    np.testing.assert_allclose(np.linalg.norm(h.mic_positions, axis=1), 0.05)
+    np.testing.assert_allclose(np.linalg.norm(h.mic_positions_m, axis=1), 0.05)
     # a SOFA head written next to the scenario, referenced relatively
     write_sofa(RigidSphereHead(mic_directions=nao_like_head().mic_directions[:4]),
                tmp_path / "four.sofa", ring_grid(90.0, 30.0), fs=16000, n_taps=64)

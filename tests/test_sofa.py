@@ -45,7 +45,7 @@ def test_round_trip_free_field(tmp_path):
     got = back.transfer(f, dirs)
     assert _rel_err(got, ref) < 1e-6
     assert back.directions.n == 40 and back.n_mics == 3
-    np.testing.assert_allclose(back.mic_positions, head.mic_positions, atol=1e-12)
+    np.testing.assert_allclose(back.mic_positions_m, head.mic_positions_m, atol=1e-12)
     assert np.max(np.rad2deg(back.directions.angle_to(dirs).diagonal())) < 1e-6
     assert back.gain == 1.0 and back.measurement_distance == np.inf
     assert back.hrirs.shape == (40, 3, 64)
@@ -73,7 +73,7 @@ def test_round_trip_rigid_sphere(tmp_path):
     back = SofaHead(path)
     f = np.fft.rfftfreq(256, 1 / 16000)[:-1]
     assert _rel_err(back.transfer(f, dirs), head.transfer(f, dirs)) < 1e-6
-    np.testing.assert_allclose(back.mic_positions, head.mic_positions, atol=1e-12)
+    np.testing.assert_allclose(back.mic_positions_m, head.mic_positions_m, atol=1e-12)
 
 
 def test_read_other_suffix_and_resample(tmp_path):
@@ -92,7 +92,7 @@ def test_kemar_geometry(kemar):
     assert kemar.directions.n == 710 and kemar.n_mics == 2
     assert kemar.convention == "SimpleFreeFieldHRIR"
     assert kemar.measurement_distance == pytest.approx(1.4)
-    pos = kemar.mic_positions
+    pos = kemar.mic_positions_m
     np.testing.assert_allclose(pos[:, 1:], 0, atol=1e-9)      # on the x axis
     assert pos[0, 0] == pytest.approx(-0.09) and pos[1, 0] == pytest.approx(0.09)
     assert kemar.hrirs.shape[:2] == (710, 2) and kemar.fs == 16000
@@ -239,8 +239,8 @@ def test_tf_convention(tmp_path):
     s.Data_Real, s.Data_Imag, s.N = h.real, h.imag, f
     az, el = dirs.to_sofa()
     s.SourcePosition = np.stack([az, el, np.ones(10)], axis=1)
-    s.ReceiverPosition = np.stack([head.mic_positions[:, 1], -head.mic_positions[:, 0],
-                                   head.mic_positions[:, 2]], axis=1)
+    s.ReceiverPosition = np.stack([head.mic_positions_m[:, 1], -head.mic_positions_m[:, 0],
+                                   head.mic_positions_m[:, 2]], axis=1)
     sofar.write_sofa(str(tmp_path / "tf.sofa"), s)
     back = SofaHead(tmp_path / "tf.sofa")
     assert back.convention == "SimpleFreeFieldHRTF"

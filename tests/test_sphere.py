@@ -54,7 +54,7 @@ def reference(ka, mu, kr_s=None, n_terms=None):
 def test_is_a_head_model():
     head = default_head()
     assert isinstance(head, HeadModel)
-    assert head.mic_positions.shape == (12, 3)
+    assert head.mic_positions_m.shape == (12, 3)
     assert head.n_mics == 12
 
 
@@ -86,7 +86,7 @@ def test_point_source_radial_factor_reproduces_free_field(r_s):
     kr_s = k * r_s
     s = sum((2 * n + 1) * (-1j * kr_s * np.exp(1j * kr_s) * h2(n, kr_s))
             * spherical_jn(n, ka) * eval_legendre(n, mu) for n in range(80))
-    pos = ring_head(angles).mic_positions
+    pos = ring_head(angles).mic_positions_m
     ff = free_field_transfer([k * C / (2 * np.pi)], FRONT, pos, distance=r_s)[0, 0]
     np.testing.assert_allclose(s, ff, atol=1e-10)
 
@@ -219,9 +219,9 @@ def test_full_grid_shape_and_sanity():
 def test_nao_like_layout():
     head = nao_like_head()
     assert head.n_mics == 12 and head.radius == A and head.source_distance == 1.1
-    np.testing.assert_allclose(np.linalg.norm(head.mic_positions, axis=1), A, rtol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(head.mic_positions_m, axis=1), A, rtol=1e-12)
     assert np.all(head.mic_directions.theta_deg <= 120.0)
-    x = head.mic_positions[:, 0]
+    x = head.mic_positions_m[:, 0]
     assert np.sum(x < -1e-9) > np.sum(x > 1e-9)
     ang = np.rad2deg(great_circle_angle(head.mic_directions, FRONT)[:, 0])
     assert ang.min() < 20.0 and np.argmin(ang) == 0
@@ -231,11 +231,11 @@ def test_nao_like_layout():
 
 def test_from_positions():
     head = nao_like_head()
-    h2_ = RigidSphereHead.from_positions(head.mic_positions, source_distance=1.1)
-    np.testing.assert_allclose(h2_.mic_positions, head.mic_positions, atol=1e-15)
-    h3 = RigidSphereHead.from_positions(2 * head.mic_positions, radius=None)
+    h2_ = RigidSphereHead.from_positions(head.mic_positions_m, source_distance=1.1)
+    np.testing.assert_allclose(h2_.mic_positions_m, head.mic_positions_m, atol=1e-15)
+    h3 = RigidSphereHead.from_positions(2 * head.mic_positions_m, radius=None)
     assert h3.radius == pytest.approx(2 * A)
-    bad = head.mic_positions.copy()
+    bad = head.mic_positions_m.copy()
     bad[4] *= 1.001
     with pytest.raises(ValueError, match="microphone 4"):
         RigidSphereHead.from_positions(bad)

@@ -16,8 +16,8 @@ of its N microphones:
   a measured head was measured). Models that cannot vary the distance document what
   they do with it.
 
-Attributes every model has: ``mic_positions_m`` (N, 3) in metres in the head frame (also
-as ``mic_positions``), ``n_mics``, and ``describe() -> str``, one line for reports.
+Attributes every model has: ``mic_positions_m`` (N, 3) in metres in the head frame,
+``n_mics``, and ``describe() -> str``, one line for reports.
 """
 
 from __future__ import annotations
@@ -36,10 +36,7 @@ __all__ = ["HeadModel", "check_freqs", "check_distance", "nearest_mic", "frontmo
 class HeadModel(Protocol):
     """Structural type of a head model (see the module docstring for the contract)."""
 
-    mic_positions: np.ndarray
-
-    @property
-    def mic_positions_m(self) -> np.ndarray: ...
+    mic_positions_m: np.ndarray
 
     @property
     def n_mics(self) -> int: ...
@@ -75,7 +72,7 @@ def check_distance(distance, n_directions: int, *, minimum: float = 0.0) -> np.n
 def nearest_mic(head, direction: Directions) -> int:
     """Index of the microphone whose position (seen from the head centre) is nearest in
     angle to ``direction`` (length 1); ties go to the lowest index."""
-    pos = np.asarray(head.mic_positions, dtype=float)
+    pos = np.asarray(head.mic_positions_m, dtype=float)
     norm = np.linalg.norm(pos, axis=1)
     cos = np.where(norm > 0, pos @ direction.vectors[0] / np.where(norm > 0, norm, 1.0), -np.inf)
     return int(np.argmax(np.round(cos, 12)))

@@ -34,7 +34,7 @@ def plot_head_layout(head, path) -> Path:
     far side of each view are drawn hollow; the facing direction +y is marked.
     """
     plt = _mpl()
-    pos = np.asarray(head.mic_positions, dtype=float) * 100.0         # cm
+    pos = np.asarray(head.mic_positions_m, dtype=float) * 100.0         # cm
     r = float(getattr(head, "radius", np.linalg.norm(pos, axis=1).max() / 100.0)) * 100.0
     # (horizontal axis, vertical axis, depth axis towards the viewer, sign flip of h)
     views = [
@@ -106,7 +106,7 @@ def plot_transfer_magnitude(head, path, mics=None, fmax_hz: float = 8000.0,
     db = 20 * np.log10(np.maximum(np.abs(H), 1e-6))
     az = np.append(ring.azimuth_deg, 360.0)
     db = np.concatenate([db, db[:, :1]], axis=1)
-    mic_dirs = Directions.from_vectors(head.mic_positions)
+    mic_dirs = Directions.from_vectors(head.mic_positions_m)
     vmax = max(6.5, float(np.ceil(db.max())))
     vmin = min(-15.0, float(np.floor(db.min())))
     fig, axes = plt.subplots(1, len(mics), figsize=(6.5 * len(mics), 5), sharey=True)

@@ -13,7 +13,7 @@ from sim.head.base import check_distance
 __all__ = ["FreeFieldArray", "free_field_transfer"]
 
 
-def free_field_transfer(freqs_hz, directions: Directions, mic_positions,
+def free_field_transfer(freqs_hz, directions: Directions, mic_positions_m,
                         distance=None, c: float = SPEED_OF_SOUND) -> np.ndarray:
     """Free-field transfer functions relative to the array origin, shape (F, M, N).
 
@@ -28,7 +28,7 @@ def free_field_transfer(freqs_hz, directions: Directions, mic_positions,
         Frequencies in Hz (>= 0).
     directions : Directions
         M directions of arrival.
-    mic_positions : array_like, shape (N, 3)
+    mic_positions_m : array_like, shape (N, 3)
         Microphone positions in metres.
     distance : float or array_like of shape (M,), optional
         Source distance from the origin in metres; ``None`` for plane waves.
@@ -36,7 +36,7 @@ def free_field_transfer(freqs_hz, directions: Directions, mic_positions,
         Speed of sound in m/s.
     """
     f = check_freqs(freqs_hz)
-    pos = np.asarray(mic_positions, dtype=float)
+    pos = np.asarray(mic_positions_m, dtype=float)
     k = 2 * np.pi * f / c
     u = directions.vectors
     r = check_distance(distance, directions.n)
@@ -61,7 +61,7 @@ class FreeFieldArray:
 
     Parameters
     ----------
-    mic_positions : array_like, shape (N, 3)
+    mic_positions_m : array_like, shape (N, 3)
         Microphone positions in metres, head frame.
     source_distance : float, optional
         Default source distance in metres; ``None`` (plane waves) by default.
@@ -71,30 +71,25 @@ class FreeFieldArray:
         Where the positions come from (for :meth:`describe`).
     """
 
-    mic_positions: np.ndarray
+    mic_positions_m: np.ndarray
     source_distance: float | None = None
     c: float = SPEED_OF_SOUND
     layout: str = field(default="", repr=False)
 
     def __post_init__(self):
-        pos = np.atleast_2d(np.asarray(self.mic_positions, dtype=float))
+        pos = np.atleast_2d(np.asarray(self.mic_positions_m, dtype=float))
         if pos.ndim != 2 or pos.shape[1] != 3 or pos.shape[0] < 1:
-            raise ValueError(f"mic_positions must have shape (N, 3), got {pos.shape}")
-        object.__setattr__(self, "mic_positions", pos)
+            raise ValueError(f"mic_positions_m must have shape (N, 3), got {pos.shape}")
+        object.__setattr__(self, "mic_positions_m", pos)
 
     @property
     def n_mics(self) -> int:
         """Number of microphones N."""
-        return self.mic_positions.shape[0]
-
-    @property
-    def mic_positions_m(self) -> np.ndarray:
-        """Microphone positions (N, 3) in the head frame, metres."""
-        return self.mic_positions
+        return self.mic_positions_m.shape[0]
 
     def describe(self) -> str:
         """One line for reports: microphones, their extent, layout, distance."""
-        extent = 1e3 * float(np.max(np.linalg.norm(self.mic_positions, axis=1)))
+        extent = 1e3 * float(np.max(np.linalg.norm(self.mic_positions_m, axis=1)))
         src = ("plane waves" if self.source_distance is None
                else f"designed for a source at {self.source_distance:g} m")
         name = f" ({self.layout})" if self.layout else ""
@@ -105,4 +100,4 @@ class FreeFieldArray:
         """Complex transfer functions, shape (F, M, N); see :func:`free_field_transfer`."""
         if distance is None:
             distance = self.source_distance
-        return free_field_transfer(freqs_hz, directions, self.mic_positions, distance, self.c)
+        return free_field_transfer(freqs_hz, directions, self.mic_positions_m, distance, self.c)

@@ -126,7 +126,7 @@ class SofaHead:
     ----------
     directions : Directions
         The M measured directions in headroom's convention.
-    mic_positions : ndarray (N, 3)
+    mic_positions_m : ndarray (N, 3)
         Receiver positions in metres in headroom's head frame (KEMAR: ears at about
         x = -0.09 m (left) and +0.09 m (right)).
     measurement_distance : float
@@ -288,7 +288,7 @@ class SofaHead:
         return dist
 
     def _read_receivers(self, s, path, n_rec):
-        """Set ``mic_positions`` (N, 3), m, from ReceiverPosition (fixed receivers only)."""
+        """Set ``mic_positions_m`` (N, 3), m, from ReceiverPosition (fixed receivers only)."""
         rec = _array(s, "ReceiverPosition", path)
         if rec.ndim == 3:
             if not np.allclose(rec, rec[:, :, :1]):
@@ -308,7 +308,7 @@ class SofaHead:
         r.ReceiverPosition = rec
         r.ReceiverPosition_Type = getattr(s, "ReceiverPosition_Type", "cartesian")
         r.ReceiverPosition_Units = getattr(s, "ReceiverPosition_Units", "metre")
-        self.mic_positions = _sofa_to_ours(_positions(r, "ReceiverPosition", path))
+        self.mic_positions_m = _sofa_to_ours(_positions(r, "ReceiverPosition", path))
 
     def _common_delay_and_gain(self, s, path, ir, ir_delay, d_min, fs_file):
         """The common delay ``tau0`` (samples of the aligned array) and the level gain:
@@ -323,7 +323,7 @@ class SofaHead:
             gain = 1.0
         else:
             gd, level = group_delay_and_level(ir, fs_file)
-            lead = (self.directions.vectors @ self.mic_positions.T) / self.c * fs_file
+            lead = (self.directions.vectors @ self.mic_positions_m.T) / self.c * fs_file
             tau0 = float(np.mean(gd + lead))
             if not level > 0:
                 raise ValueError(f"{path}: the impulse responses are all zero")
@@ -359,7 +359,7 @@ class SofaHead:
     @property
     def n_mics(self) -> int:
         """Number of receivers N."""
-        return self.mic_positions.shape[0]
+        return self.mic_positions_m.shape[0]
 
     def covered(self, directions: Directions) -> np.ndarray:
         """Boolean mask (M,): True where a direction is within :attr:`coverage_limit`
@@ -393,11 +393,6 @@ class SofaHead:
         if self.interpolation == "nearest":
             return self.grid.nearest_transfer(f, idx)
         return self.grid.sh_transfer(f, directions)
-
-    @property
-    def mic_positions_m(self) -> np.ndarray:
-        """Receiver positions (N, 3) in the head frame, metres."""
-        return self.mic_positions
 
     def describe(self) -> str:
         """One line for reports: file, receivers, directions, distance, interpolation."""

@@ -37,7 +37,7 @@ def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: in
     the radius is ``distance``, else the head's ``source_distance`` /
     ``measurement_distance``; for a plane-wave model a nominal 1 m is written and the
     attribute ``HeadroomSourceModel = "plane wave"`` tells the reader. ReceiverPosition
-    is ``mic_positions`` rotated into SOFA's listener frame (x front, y left).
+    is ``mic_positions_m`` rotated into SOFA's listener frame (x front, y left).
 
     Returns the path written (must end in ``.sofa``).
     """
@@ -45,7 +45,7 @@ def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: in
 
     fs, n_taps, d, path = _checked_inputs(head, directions, fs, n_taps, delay_samples,
                                           path)
-    pos = np.atleast_2d(np.asarray(head.mic_positions, dtype=float))
+    pos = np.atleast_2d(np.asarray(head.mic_positions_m, dtype=float))
     n_mics = pos.shape[0]
     ir = _impulse_responses(head, directions, fs, n_taps, d, distance, n_mics)
     r, plane = _source_radius(head, distance, directions.n)
@@ -75,8 +75,8 @@ def _checked_inputs(head, directions, fs, n_taps, delay_samples, path):
 
     Returns ``(fs, n_taps, delay_samples, path)`` as float, int, int and Path.
     """
-    if not (hasattr(head, "transfer") and hasattr(head, "mic_positions")):
-        raise ValueError("head must have transfer() and mic_positions (a HeadModel)")
+    if not (hasattr(head, "transfer") and hasattr(head, "mic_positions_m")):
+        raise ValueError("head must have transfer() and mic_positions_m (a HeadModel)")
     if not isinstance(directions, Directions):
         raise ValueError("directions must be a sim.geometry.Directions")
     fs = sampling_rate(fs)

@@ -92,7 +92,7 @@ class RigidSphereHead:
 
     Attributes
     ----------
-    mic_positions, mic_positions_m : ndarray, shape (N, 3)
+    mic_positions_m : ndarray, shape (N, 3)
         ``mic_radii * mic_directions.vectors`` (``radius`` on the surface), head frame,
         metres.
 
@@ -114,7 +114,7 @@ class RigidSphereHead:
     # describe() names both
     mic_radii: np.ndarray | None = field(default=None, repr=False)
     layout: str = field(default="", repr=False)
-    mic_positions: np.ndarray = field(init=False, repr=False)
+    mic_positions_m: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         r = positive_number(self.radius, "radius", "m")
@@ -137,7 +137,7 @@ class RigidSphereHead:
             object.__setattr__(self, "source_distance", float(d[0]))
         pos = (r if radii is None else radii[:, None]) * self.mic_directions.vectors
         pos.setflags(write=False)
-        object.__setattr__(self, "mic_positions", pos)
+        object.__setattr__(self, "mic_positions_m", pos)
 
     def _check_radii(self, r: float) -> np.ndarray | None:
         """The microphone radii as a read-only (N,) array (None: on the surface)."""
@@ -160,11 +160,6 @@ class RigidSphereHead:
     def outer_radius(self) -> float:
         """Largest distance of a microphone (or the surface) from the centre, m."""
         return self.radius if self.mic_radii is None else float(np.max(self.mic_radii))
-
-    @property
-    def mic_positions_m(self) -> np.ndarray:
-        """Microphone positions (N, 3) in the head frame, metres."""
-        return self.mic_positions
 
     def describe(self) -> str:
         """One line for reports: radius, microphones, placement, layout, distance."""

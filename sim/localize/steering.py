@@ -38,7 +38,7 @@ _TINY = 1e-300
 def freefield_array(head) -> FreeFieldArray:
     """The head's microphones in free field (plane waves): the baseline that ignores
     the head."""
-    return FreeFieldArray(np.asarray(head.mic_positions, dtype=float))
+    return FreeFieldArray(np.asarray(head.mic_positions_m, dtype=float))
 
 
 def steering_vectors(head, freqs_hz, directions: Directions, *, freefield: bool = False,

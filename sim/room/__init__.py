@@ -97,7 +97,7 @@ class HeadRoom:
     Parameters
     ----------
     head : HeadModel
-        ``transfer(freqs, directions, distance)`` (F, M, N), ``mic_positions``,
+        ``transfer(freqs, directions, distance)`` (F, M, N), ``mic_positions_m``,
         ``n_mics``; ``radius`` if it has one (else the largest |mic_position|).
     dimensions : (Lx, Ly, Lz), optional
         Shoebox size in metres (corner at the origin). Default
@@ -157,7 +157,7 @@ class HeadRoom:
         self.head = head
         self._init_options(ism_highpass, fs, mode, tail_method, c, seed, air_absorption,
                            n_tail_directions)
-        pos = np.asarray(head.mic_positions, dtype=float)
+        pos = np.asarray(head.mic_positions_m, dtype=float)
         self.head_radius = float(getattr(head, "radius", np.max(np.linalg.norm(pos, axis=1))))
 
         # -- geometry ------------------------------------------------------------

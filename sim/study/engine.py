@@ -332,7 +332,7 @@ def _run_info(setup: StudySetup, inputs: EvalInputs, n_designs: int, per: PerSce
               asr: AsrSetup | None, quick: bool) -> dict:
     plan, head, cache = setup.plan, setup.head, setup.cache
     m0, n = inputs.ref_mic, inputs.n
-    info = {"ref_mic": m0, "ref_mic_position_m": np.asarray(head.mic_positions[m0]).tolist(),
+    info = {"ref_mic": m0, "ref_mic_position_m": np.asarray(head.mic_positions_m[m0]).tolist(),
             "n_samples": n, "duration_s": n / plan.fs, "n_mics": head.n_mics,
             "n_scenes": len(plan.scenes), "n_positions": len(inputs.rirs),
             "n_designs": n_designs,
