@@ -26,7 +26,7 @@ import numpy as np
 from scipy import stats
 
 __all__ = ["CONFIDENCE", "Interval", "mean_interval", "proportion_interval",
-           "equivalent", "intervals_agree"]
+           "equivalent", "intervals_agree", "p_text"]
 
 #: Confidence level of every reported interval.
 CONFIDENCE = 0.95
@@ -93,6 +93,20 @@ def equivalent(values, margin: float, alpha: float = 1 - CONFIDENCE) -> tuple[bo
     upper = stats.ttest_1samp(x, margin, alternative="less").pvalue
     p = float(max(lower, upper))
     return p < alpha, p
+
+
+def p_text(p: float) -> str:
+    """A p value for reports: ``"p < 0.001"`` below 0.001, ``"p > 0.99"`` above 0.99,
+    else two significant digits (``"p = 0.0012"``, ``"p = 0.04"``, ``"p = 0.12"``);
+    ``"p = n/a"`` for NaN. Never ``"p = 0.000"``: a test's p value is not 0."""
+    p = float(p)
+    if not np.isfinite(p):
+        return "p = n/a"
+    if p < 1e-3:
+        return "p < 0.001"
+    if p > 0.99:
+        return "p > 0.99"
+    return f"p = {p:.2g}"
 
 
 def intervals_agree(a: Interval, b: Interval) -> bool:

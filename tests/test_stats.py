@@ -14,6 +14,7 @@ from sim.stats import (
     equivalent,
     intervals_agree,
     mean_interval,
+    p_text,
     proportion_interval,
 )
 from sim.study.claims import claims
@@ -99,6 +100,23 @@ def test_claims_decided_with_intervals_and_tost():
                 scenes=_scenes([(2.0, 4.0), (2.2, 4.1), (1.9, 3.8)]))
     assert [c["reproduced"] for c in ok] == [True, True, True]
     assert "TOST" in ok[2]["evidence"]
+    # the 2-D change is exactly 0 in every repetition: no spread, TOST p = 0 -> "< 0.001"
+    assert "p < 0.001" in ok[2]["evidence"] and "p = 0.0" not in ok[2]["evidence"]
+    # with spread: the p value of the two one-sided t tests, two significant digits
+    x = np.array([0.21, 0.05, 0.33])
+    p = equivalent(x, 0.5)[1]
+    assert p == pytest.approx(0.0323, abs=1e-4)        # scipy ttest_1samp, measured 0.03232
+    spread = _scenes([(2.0, 4.0), (2.2, 4.1), (1.9, 3.8)])
+    spread.loc[spread.theta_int_deg < 90, "rlsfi_2d_db"] += np.repeat(x, 4)
+    ev = claims(summary_table(spread), scenes=spread)[2]["evidence"]
+    assert "p = 0.032;" in ev
+
+
+def test_p_values_are_never_printed_as_zero():
+    assert p_text(0.0004) == "p < 0.001" and p_text(0.0) == "p < 0.001"
+    assert p_text(0.04) == "p = 0.04" and p_text(0.0012) == "p = 0.0012"
+    assert p_text(0.123) == "p = 0.12" and p_text(0.999) == "p > 0.99"
+    assert p_text(float("nan")) == "p = n/a"
 
 
 def test_early_response_and_measures():

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from sim.stats import Interval, equivalent, mean_interval
+from sim.stats import Interval, equivalent, mean_interval, p_text
 from sim.study.tables import CHANNELS, KEYS
 
 __all__ = ["EQUIVALENCE_MARGIN_DB", "claims"]
@@ -87,7 +87,7 @@ def _elevation_claims(scenes: pd.DataFrame, t_out: float, margin_db: float) -> l
                     f"{txt[('rlsfi_2d', 'out')]} dB at {t_out:g} deg (change "
                     f"{iv2.text(2, sign=True)} dB vs 1-D {iv1.text(2, sign=True)} dB); "
                     f"'does not shrink' {'holds' if same else 'is not shown'}: equivalence "
-                    f"test (TOST) within +/-{margin_db:g} dB, p = {p:.3f}; 2-D change minus "
+                    f"test (TOST) within +/-{margin_db:g} dB, {p_text(p)}; 2-D change minus "
                     f"1-D change {iv21.text(2, sign=True)} dB "
                     f"({'above' if less else 'not above'} 0 at 95 %); study: 7.39 -> "
                     f"7.46 dB (+0.07 dB)"}]
