@@ -183,3 +183,45 @@ def test_repetitions_seeds_and_refusals():
     for old, bad in (("repetitions: 3", "repetitions: 0"), ("reference: image", "reference: late")):
         with pytest.raises(ScenarioError, match=bad.split(":")[0]):
             parse_scenario(yaml.safe_load(text.replace(old, bad)))
+
+
+def test_fwsegsnr_figure_whiskers_are_the_tables_intervals():
+    """fwsegsnr.png: the whiskers span the summary table's 95 % interval columns (the t
+    interval over the repetitions), not the min..max over the interferer azimuths,
+    which are drawn as separate marks; one repetition: no whiskers."""
+    import matplotlib.pyplot as plt
+    from matplotlib.container import BarContainer
+
+    from sim.study.figures import fwsegsnr_figure
+    from sim.study.tables import channels
+
+    methods = ["rlsfi_1d", "rlsfi_2d"]
+    sc = _scenes([(2.0, 4.0), (2.2, 4.1), (1.9, 3.8)])
+    sc.loc[sc.repetition == 1, "input_db"] += 0.3          # every channel with spread
+    s = summary_table(sc)
+    fig = fwsegsnr_figure(s, methods, "test")
+    thetas = list(dict.fromkeys(s.theta_int_deg))
+    assert len(fig.axes) == len(thetas)
+    for ax, theta in zip(fig.axes, thetas):
+        part = s[s.theta_int_deg == theta]
+        bars = [c for c in ax.containers if isinstance(c, BarContainer)]
+        assert len(bars) == len(channels(methods))
+        for bc, ch in zip(bars, channels(methods)):
+            segs = bc.errorbar.lines[2][0].get_segments()
+            low = [min(sg[:, 1]) for sg in segs]
+            high = [max(sg[:, 1]) for sg in segs]
+            np.testing.assert_allclose(low, part[f"{ch}_ci95_low_db"], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(high, part[f"{ch}_ci95_high_db"], rtol=0, atol=1e-12)
+            assert not np.allclose(low, part[f"{ch}_min_db"])
+        labels = ax.get_legend_handles_labels()[1]
+        if ax is fig.axes[0]:
+            assert "lowest scene (interferer azimuth)" in labels
+            assert "highest scene (interferer azimuth)" in labels
+    assert "95 % t interval over 3 repetitions" in fig.texts[0].get_text()
+    plt.close(fig)
+    one = summary_table(sc[sc.repetition == 0])
+    fig = fwsegsnr_figure(one, methods, "test")
+    bars = [c for c in fig.axes[0].containers if isinstance(c, BarContainer)]
+    assert all(bc.errorbar is None for bc in bars)
+    assert "one repetition: no interval" in fig.texts[0].get_text()
+    plt.close(fig)

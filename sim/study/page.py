@@ -123,7 +123,8 @@ def write_study_page(result, out_dir, files: Sequence[Path]) -> list[Path]:
     if "fwsegsnr.png" in names:
         sections.append(("fwSegSNR", [
             Figure("fwsegsnr.png", "fwSegSNR per target azimuth (mean over the interferer "
-                   "azimuths, whiskers: min..max)."), md("fwsegsnr.md")]))
+                   "azimuths; whiskers: its 95 % interval over the repetitions; grey "
+                   "triangles: the lowest and highest scene)."), md("fwsegsnr.md")]))
     if "ranking.md" in names:
         sections.append(("Ranking of the methods", [md("ranking.md")]))
     if "design_wng_di.png" in names:

@@ -57,15 +57,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from beamforming.colours import method_colour, method_label
 from sim.study.asr import asr_differences, asr_figure, asr_markdown, asr_table
 from sim.study.claims import claims
+from sim.study.figures import write_design_figure, write_fwsegsnr_figure
 from sim.study.markdown import fwsegsnr_markdown, metrics_markdown, pm, ranking_markdown
 from sim.study.page import write_study_page
 from sim.study.tables import (
     CHANNELS,
     PAPER_DI,
-    channels,
     design_columns,
     design_table,
     gains_table,
@@ -115,76 +114,6 @@ def _rel(path) -> str:
 
 def _fmt(x, nd=1):
     return "" if x is None or (isinstance(x, float) and np.isnan(x)) else f"{x:.{nd}f}"
-
-
-def _bar_figure(summary: pd.DataFrame, methods, path: Path, title: str):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    chans = channels(methods)
-    thetas = list(dict.fromkeys(summary.theta_int_deg))
-    many = len(chans) > 3               # more than the study's three: legend below, wider
-    width_in = 6.2 if not many else 1.3 * len(chans)
-    fig, axes = plt.subplots(1, len(thetas), figsize=(width_in * len(thetas), 4.2 + many),
-                             sharey=True,
-                             squeeze=False)
-    width = 0.8 / len(chans)
-    top = float(np.nanmax(summary[[f"{c}_max_db" for c in chans]].to_numpy()))
-    for ax, theta in zip(axes[0], thetas):
-        part = summary[summary.theta_int_deg == theta]
-        x = np.arange(len(part))
-        for k, c in enumerate(chans):
-            mean = part[f"{c}_db"].to_numpy()
-            err = np.vstack([mean - part[f"{c}_min_db"].to_numpy(),
-                             part[f"{c}_max_db"].to_numpy() - mean])
-            ax.bar(x + (k - (len(chans) - 1) / 2) * width, mean, width, yerr=err, capsize=2,
-                   label=method_label(c), color=method_colour(c), edgecolor="k",
-                   linewidth=0.4, error_kw={"elinewidth": 0.8})
-        ax.set_xticks(x, [f"{a:g}" for a in part.target_azimuth_deg])
-        ax.set_xlabel("target azimuth / deg")
-        ax.set_title(f"theta_int = {theta:g} deg")
-        ax.grid(axis="y", alpha=0.3)
-        ax.set_ylim(min(0.0, float(np.nanmin(summary[[f'{c}_min_db' for c in chans]].to_numpy())) - 1),
-                    top + 1.5)
-    axes[0][0].set_ylabel("fwSegSNR / dB")
-    if many:
-        fig.legend(*axes[0][0].get_legend_handles_labels(), loc="lower center", fontsize=8,
-                   ncol=4)
-    else:
-        axes[0][0].legend(loc="upper left", fontsize=8, ncol=len(chans))
-    fig.suptitle(title + "  (bars: mean over interferer azimuths; whiskers: min..max)",
-                 fontsize=9)
-    fig.tight_layout(rect=(0, 0.12, 1, 1) if many else None)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-
-
-def _design_figure(design: pd.DataFrame, methods, path: Path, look_deg):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    for method in methods:
-        di_col, wng_col = design_columns(method)
-        if di_col in design:
-            a1.plot(design.freq_hz, design[di_col], color=method_colour(method),
-                    label=method_label(method))
-            a2.plot(design.freq_hz, design[wng_col], color=method_colour(method))
-    a1.axhline(0, color="k", lw=0.5)
-    a1.set_ylabel("DI / dB")
-    a1.legend()
-    a1.grid(alpha=0.3)
-    a2.set_ylabel("WNG / dB")
-    a2.set_xlabel("frequency / Hz")
-    a2.grid(alpha=0.3)
-    a1.set_title(f"Design measures, look azimuth {look_deg[0]:g} deg, theta {look_deg[1]:g} deg")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
 
 
 #: WNG below its bound by less than this (dB) counts as on it (solver tolerance).
@@ -330,8 +259,8 @@ def _comparison_separation_section(scenes) -> list[str]:
                   "Mean gain over the output of the input (dB) by |interferer azimuth - target "
                   "azimuth|. With the 20 deg (-3 dB) main lobe of the desired response, an "
                   "interferer 15 deg from the target lies inside the 2-D beam, which is where "
-                  "the 2-D output falls back to about the input (the whiskers of "
-                  "`fwsegsnr.png`).", "",
+                  "the 2-D output falls back to about the input (the lowest-scene marks "
+                  "of `fwsegsnr.png`).", "",
                   "| theta_int / deg | separation / deg | 1-D gain | 2-D gain | scenes |",
                   "| ---: | ---: | ---: | ---: | ---: |"]
         for _, r in sep.iterrows():
@@ -405,7 +334,7 @@ def _write_score_tables(result, out, methods, summary, gains) -> list[Path]:
     p.write_text(fwsegsnr_markdown(summary, methods, gains, result.scenes))
     files.append(p)
     p = out / "fwsegsnr.png"
-    _bar_figure(summary, methods, p, f"fwSegSNR, scenario {result.plan.name}")
+    write_fwsegsnr_figure(summary, methods, p, f"fwSegSNR, scenario {result.plan.name}")
     files.append(p)
     if tuple(methods) != ("rlsfi_1d", "rlsfi_2d"):      # the default report stays as it is
         p = out / "ranking.md"
@@ -434,7 +363,7 @@ def _write_design_curves(result, out, methods):
         design.to_csv(p, index=False, float_format="%.4f")
         files.append(p)
         p = out / "design_wng_di.png"
-        _design_figure(design, methods, p, design.attrs["look_deg"])
+        write_design_figure(design, methods, p, design.attrs["look_deg"])
         files.append(p)
     return design, files
 
