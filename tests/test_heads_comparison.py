@@ -4,11 +4,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from sim.stats import mean_interval
 from sim.study.heads import (
     HEAD_SCENARIOS,
     STUDY_GAIN_TOLERANCE_DB,
     comparison_markdown,
     comparison_table,
+    gain_intervals,
     gains,
     main,
     paper_figures,
@@ -42,13 +44,40 @@ def test_paper_figures_match_the_claims_quoted_values():
     assert round(p["d1d"], 2) == -1.03
 
 
+def _scenes(g2_90, shifts=(0.0, 0.1, -0.1)):
+    """Per-scene rows of three repetitions, the gains of repetition r moved by shifts[r]."""
+    parts = []
+    for r, d in enumerate(shifts):
+        s = _summary(g1=(2.0 + d, 1.0 + 2 * d), g2=(g2_90 + 2 * d, g2_90 - d))
+        parts.append(s.assign(repetition=r))
+    return pd.concat(parts, ignore_index=True)
+
+
 def _figs(g2_90):
-    s = _summary(g2=(g2_90, g2_90))
+    sc = _scenes(g2_90)
+    s = sc.groupby(["theta_int_deg", "target_azimuth_deg"], sort=False).mean().reset_index()
     out = dict(gains(s), di2d_above11_pct=92.0, di2d_min_db=9.7, di2d_max_db=11.6,
                di1d_below0_pct=100.0, di1d_min_db=-21.7, di1d_min_hz=1922.0,
-               margin_2d_1d_min_db=float((s.rlsfi_2d_db - s.rlsfi_1d_db).min()), head="h")
+               margin_2d_1d_min_db=float((s.rlsfi_2d_db - s.rlsfi_1d_db).min()), head="h",
+               intervals=gain_intervals(sc))
     out["claim_0"] = ("a claim", True)
     return out
+
+
+def test_gain_intervals_are_t_intervals_over_the_repetitions():
+    sc = _scenes(4.0)
+    iv = gain_intervals(sc)
+    want = mean_interval([2.0, 2.1, 1.9])                 # 1-D gain at 90 deg per repetition
+    assert iv["g1d_90"].estimate == pytest.approx(want.estimate)
+    assert (iv["g1d_90"].low, iv["g1d_90"].high) == pytest.approx((want.low, want.high))
+    # the change is paired per repetition: (1 + 2d) - (2 + d) = -1 + d
+    want = mean_interval([-1.0, -0.9, -1.1])
+    assert (iv["d1d"].estimate, iv["d1d"].half_width) == pytest.approx(
+        (want.estimate, want.half_width))
+    # 2-D minus 1-D per row: 2 + d at 90 deg, 3 - 3d at 73.3 deg; smallest mean: 90 deg
+    want = mean_interval([2.0, 2.1, 1.9])
+    assert iv["margin_2d_1d_min_db"].estimate == pytest.approx(want.estimate)
+    assert iv["margin_2d_1d_min_db"].half_width == pytest.approx(want.half_width)
 
 
 def test_table_and_markdown_come_from_the_figures():
@@ -60,9 +89,20 @@ def test_table_and_markdown_come_from_the_figures():
     assert np.isnan(tab.loc["di2d_above11_pct", "study"])
     md = comparison_markdown(figs, quick=True)
     row = next(line for line in md.splitlines() if line.startswith("| 2-D gain level at theta_int 90"))
-    assert "| yes (+7.64 dB) | **no** (+4.00 dB) |" in row
+    h = figs["ears"]["intervals"]["g2d_90"].half_width
+    assert f"| yes (+7.64 ± {h:.2f} dB) | **no** (+4.00 ± {h:.2f} dB) |" in row
     assert "| a claim | yes | yes |" in md and "--quick" in md
     assert set(HEAD_SCENARIOS) == {"ears", "nao_like"}
+    # every fwSegSNR figure of the table carries its interval, the DI figures none
+    rows = {line.split(" | ")[0][2:]: line for line in md.splitlines() if line.startswith("| ")}
+    for q, k in zip(tab.quantity, tab.index):
+        cells = rows[q].split(" | ")[1:3]
+        assert all(("±" in c) == (k in figs["ears"]["intervals"]) for c in cells), rows[q]
+    assert sum("±" in rows[q] for q in tab.quantity) == 7
+    assert "95 % t interval over the study's 3 repetitions" in md
+    assert tab.loc["g2d_90", "ears_ci95_low"] == pytest.approx(
+        figs["ears"]["intervals"]["g2d_90"].low)
+    assert np.isnan(tab.loc["di2d_min_db", "ears_ci95_high"])
 
 
 def test_cli_bad_workers_is_one_line(capsys, tmp_path):

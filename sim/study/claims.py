@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from sim.stats import Interval, equivalent, mean_interval, p_text
-from sim.study.tables import CHANNELS, KEYS
+from sim.study.tables import CHANNELS, KEYS, repetition_means
 
 __all__ = ["EQUIVALENCE_MARGIN_DB", "claims"]
 
@@ -26,12 +26,6 @@ def _crossing(f, d, level):
 EQUIVALENCE_MARGIN_DB = 0.5
 
 
-def _per_repetition(scenes: pd.DataFrame, values: pd.Series) -> np.ndarray:
-    """Mean of ``values`` over the scenes of each repetition (one value per repetition)."""
-    rep = scenes["repetition"] if "repetition" in scenes else pd.Series(0, index=scenes.index)
-    return values.groupby(rep, sort=True).mean().to_numpy()
-
-
 def _positive(iv: Interval) -> bool:
     """Above 0 at 95 % (the estimate alone without an interval)."""
     return bool(iv.low > 0) if np.isfinite(iv.low) else bool(iv.estimate > 0)
@@ -42,8 +36,8 @@ def _beats_claim(scenes: pd.DataFrame) -> dict:
     difference's 95 % interval over the repetitions above 0."""
     d21, d20 = [], []
     for _, part in scenes.groupby(KEYS, sort=False):
-        d21.append(mean_interval(_per_repetition(part, part.rlsfi_2d_db - part.rlsfi_1d_db)))
-        d20.append(mean_interval(_per_repetition(part, part.rlsfi_2d_db - part.input_db)))
+        d21.append(mean_interval(repetition_means(part, part.rlsfi_2d_db - part.rlsfi_1d_db)))
+        d20.append(mean_interval(repetition_means(part, part.rlsfi_2d_db - part.input_db)))
     n21, n20 = sum(map(_positive, d21)), sum(map(_positive, d20))
     w21, w20 = min(d21, key=lambda i: i.estimate), min(d20, key=lambda i: i.estimate)
     return {
@@ -62,7 +56,7 @@ def _elevation_claims(scenes: pd.DataFrame, t_out: float, margin_db: float) -> l
     b = scenes[np.isclose(scenes.theta_int_deg, t_out)]
     common = sorted(set(a.target_azimuth_deg) & set(b.target_azimuth_deg))
     a, b = a[a.target_azimuth_deg.isin(common)], b[b.target_azimuth_deg.isin(common)]
-    g = {(m, t): _per_repetition(p, p[f"{m}_db"] - p.input_db)
+    g = {(m, t): repetition_means(p, p[f"{m}_db"] - p.input_db)
          for m in ("rlsfi_1d", "rlsfi_2d") for t, p in (("in", a), ("out", b))}
     d1 = g[("rlsfi_1d", "out")] - g[("rlsfi_1d", "in")]
     d2 = g[("rlsfi_2d", "out")] - g[("rlsfi_2d", "in")]

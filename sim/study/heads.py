@@ -7,6 +7,12 @@ head the DI figures of both RLSFI designs, the 1-D and 2-D gains (output minus i
 fwSegSNR, mean over the target azimuths) with the interferer at head height and raised,
 and whether each of the study's claims reproduces; the study's values beside them
 (:data:`sim.study.tables.PAPER`). Every number and verdict is computed from the runs.
+
+Every fwSegSNR figure carries its 95 % interval: the t interval over the study's
+repetitions (each repetition's mean over its scenes is one independent value, as in
+the study's tables, :func:`sim.study.tables.pooled_interval`), printed as
+``estimate ± half-width`` and in the CSV's ``<head>_ci95_low`` / ``<head>_ci95_high``.
+The DI figures come from the designs alone (no seed enters them) and have none.
 """
 
 from __future__ import annotations
@@ -22,12 +28,21 @@ from sim.checks import writable_dir
 from sim.cli import Parser, run_cli
 from sim.scenario import load_scenario
 from sim.scene import build_head
+from sim.stats import Interval, mean_interval
 from sim.study.claims import claims
 from sim.study.engine import run_study
-from sim.study.tables import PAPER, PAPER_DI, design_table
+from sim.study.tables import (
+    KEYS,
+    PAPER,
+    PAPER_DI,
+    design_table,
+    pooled_interval,
+    repetition_means,
+)
 
-__all__ = ["HEAD_SCENARIOS", "STUDY_GAIN_TOLERANCE_DB", "gains", "head_figures",
-           "paper_figures", "comparison_table", "comparison_markdown", "compare_heads"]
+__all__ = ["HEAD_SCENARIOS", "STUDY_GAIN_TOLERANCE_DB", "gains", "gain_intervals",
+           "head_figures", "paper_figures", "comparison_table", "comparison_markdown",
+           "compare_heads"]
 
 ROOT = Path(__file__).resolve().parents[2]
 #: The compared heads: name -> scenario (identical but for the head section).
@@ -55,6 +70,27 @@ def gains(summary: pd.DataFrame) -> dict:
     return out
 
 
+def gain_intervals(scenes: pd.DataFrame) -> dict[str, Interval]:
+    """The 95 % intervals of :func:`gains` over the repetitions of the per-scene table.
+
+    Keys as :func:`gains` and ``margin_2d_1d_min_db``: the smallest 2-D minus 1-D
+    difference of the (theta_int, target azimuth) rows, with the interval of that row.
+    The changes ``d1d, d2d`` are paired: the interval of the per-repetition changes."""
+    out, per = {}, {}
+    for key, theta in (("90", THETA_IN), ("73", THETA_OUT)):
+        part = scenes[np.isclose(scenes.theta_int_deg, theta)]
+        for dim in ("1d", "2d"):
+            gain = part[f"rlsfi_{dim}_db"] - part.input_db
+            out[f"g{dim}_{key}"] = pooled_interval(part, gain)
+            per[f"g{dim}_{key}"] = repetition_means(part, gain)
+    for dim in ("1d", "2d"):
+        out[f"d{dim}"] = mean_interval(per[f"g{dim}_73"] - per[f"g{dim}_90"])
+    rows = [mean_interval(repetition_means(p, p.rlsfi_2d_db - p.rlsfi_1d_db))
+            for _, p in scenes.groupby(KEYS, sort=False)]
+    out["margin_2d_1d_min_db"] = min(rows, key=lambda i: i.estimate)
+    return out
+
+
 def paper_figures() -> dict:
     """The study's gains from its fwSegSNR bars (:data:`PAPER`), as :func:`gains`."""
     rows = [{"theta_int_deg": t, "input_db": i, "rlsfi_1d_db": a, "rlsfi_2d_db": b}
@@ -66,8 +102,9 @@ def paper_figures() -> dict:
 def head_figures(result) -> dict:
     """The compared figures of one study run (:class:`sim.study.engine.StudyResult`):
     :func:`gains`, the DI figures over 300..5000 Hz (look straight ahead), the smallest
-    2-D over 1-D margin, and the verdict of each of the study's claims
-    (:func:`sim.study.claims.claims`, keyed ``claim_<i>``)."""
+    2-D over 1-D margin, ``intervals`` (:func:`gain_intervals`) and the verdict of each
+    of the study's claims (:func:`sim.study.claims.claims` with the intervals over the
+    repetitions, keyed ``claim_<i>``)."""
     s = result.summary()
     design = design_table(result)
     d1, d2 = design.di_1d_db.to_numpy(), design.di_2d_db.to_numpy()
@@ -78,7 +115,8 @@ def head_figures(result) -> dict:
                di1d_below0_pct=100 * float(np.mean(d1[mid] < 0)),
                di1d_min_db=float(d1.min()), di1d_min_hz=float(f[np.argmin(d1)]),
                margin_2d_1d_min_db=float((s.rlsfi_2d_db - s.rlsfi_1d_db).min()))
-    for i, c in enumerate(claims(s, design)):
+    out["intervals"] = gain_intervals(result.scenes)
+    for i, c in enumerate(claims(s, design, scenes=result.scenes)):
         out[f"claim_{i}"] = (c["claim"], c["reproduced"])
     return out
 
@@ -91,9 +129,21 @@ def _close(x: float, ref: float) -> bool:
     return bool(abs(x - ref) <= STUDY_GAIN_TOLERANCE_DB)
 
 
+def _interval(fig: dict, key: str) -> Interval | None:
+    """The interval of a figure (None: a DI figure, or a run without intervals)."""
+    return fig.get("intervals", {}).get(key)
+
+
+def _bounds(fig: dict, key: str) -> tuple[float, float]:
+    iv = _interval(fig, key)
+    return (np.nan, np.nan) if iv is None else (iv.low, iv.high)
+
+
 def comparison_table(figs: dict[str, dict]) -> pd.DataFrame:
-    """One row per quantity: the value for each head and the study's (NaN where the
-    study gives no number). ``figs``: head name -> :func:`head_figures`."""
+    """One row per quantity: the value for each head, its 95 % interval
+    (``<head>_ci95_low``, ``<head>_ci95_high``; NaN for the DI figures, which no seed
+    moves) and the study's (NaN where the study gives no number). ``figs``: head name
+    -> :func:`head_figures`."""
     p = paper_figures()
     rows = [("2-D DI > 11 dB, % of 300..5000 Hz", "di2d_above11_pct", np.nan),
             ("2-D DI minimum, dB", "di2d_min_db", np.nan),
@@ -109,7 +159,22 @@ def comparison_table(figs: dict[str, dict]) -> pd.DataFrame:
             ("2-D gain change, dB", "d2d", p["d2d"]),
             ("smallest 2-D minus 1-D margin, dB", "margin_2d_1d_min_db", np.nan)]
     return pd.DataFrame([{"quantity": q, "key": k, **{h: f[k] for h, f in figs.items()},
+                          **{f"{h}_ci95_{s}": b for h, f in figs.items()
+                             for s, b in zip(("low", "high"), _bounds(f, k))},
                           "study": ref} for q, k, ref in rows])
+
+
+def _number(v: float, sign: bool = False) -> str:
+    """A figure without an interval: whole numbers from 100 on, else two decimals."""
+    if not np.isfinite(v):
+        return ""
+    return f"{v:.0f}" if abs(v) >= 100 else f"{v:+.2f}" if sign else f"{v:.2f}"
+
+
+def _cell(fig: dict, key: str, sign: bool = False) -> str:
+    """A figure for the Markdown: ``estimate ± half-width`` where it has an interval."""
+    iv = _interval(fig, key)
+    return _number(fig[key], sign) if iv is None else iv.text(2, sign=sign)
 
 
 def _claim_rows(figs: dict[str, dict]) -> list[str]:
@@ -126,8 +191,8 @@ def _claim_rows(figs: dict[str, dict]) -> list[str]:
     for label, k in (("1-D gain shrink", "d1d"), ("2-D gain level at theta_int 90", "g2d_90"),
                      ("2-D gain level at theta_int 73.3", "g2d_73")):
         lines.append(f"| {label} within {tol} of the study's {p[k]:+.2f} dB | " + " | ".join(
-            f"{_verdict(_close(figs[h][k], p[k]))} ({figs[h][k]:+.2f} dB)" for h in names)
-            + " |")
+            f"{_verdict(_close(figs[h][k], p[k]))} ({_cell(figs[h], k, sign=True)} dB)"
+            for h in names) + " |")
     return lines
 
 
@@ -135,7 +200,7 @@ def comparison_markdown(figs: dict[str, dict], quick: bool) -> str:
     """``head_comparison.md``: the table of :func:`comparison_table` and the claims."""
     names = list(figs)
     tab = comparison_table(figs)
-    fmt = (lambda v: "" if not np.isfinite(v) else f"{v:.0f}" if abs(v) >= 100 else f"{v:.2f}")
+    reps = {iv.n for f in figs.values() for iv in f.get("intervals", {}).values()}
     lines = ["# The study's array against the old head, beside the study", "",
              f"Two runs of the two-speaker study ({'quick, ' if quick else ''}"
              f"`python -m sim.study.heads{' --quick' if quick else ''}`), identical but for "
@@ -145,11 +210,17 @@ def comparison_markdown(figs: dict[str, dict], quick: bool) -> str:
     lines += ["", "Gains are output minus input fwSegSNR, mean over the 7 target azimuths; "
               "the study's from its bar figure. DI of the designs looking straight ahead. "
               f"The study's DI statements: 2-D {PAPER_DI['2d']}; 1-D {PAPER_DI['1d']}.", "",
+              "Every fwSegSNR figure is the mean ± the half-width of its 95 % t interval over "
+              f"the study's {' / '.join(map(str, sorted(reps))) or 'one'} repetitions (each "
+              "repetition's mean over its scenes one independent value; the changes paired "
+              "per repetition; the smallest margin: the interval of that row). The DI "
+              "figures come from the designs alone, which no seed enters: they have no "
+              "interval. The study gives no intervals.", "",
               "| quantity | " + " | ".join(f"`{h}`" for h in names) + " | the study |",
               "| --- | " + " | ".join("---:" for _ in names) + " | ---: |"]
     for _, r in tab.iterrows():
-        lines.append(f"| {r.quantity} | " + " | ".join(fmt(r[h]) for h in names)
-                     + f" | {fmt(r.study)} |")
+        lines.append(f"| {r.quantity} | " + " | ".join(_cell(figs[h], r.key) for h in names)
+                     + f" | {_number(r.study)} |")
     lines += ["", "## Which claims reproduce", "",
               "| claim | " + " | ".join(f"`{h}`" for h in names) + " |",
               "| --- | " + " | ".join(":---:" for _ in names) + " |"]

@@ -21,7 +21,8 @@ from sim.metrics import METRICS
 from sim.stats import Interval, mean_interval
 
 __all__ = ["PAPER", "PAPER_AZIMUTHS", "PAPER_DI", "CHANNELS", "LABELS", "METHOD_COLOURS",
-           "DI_BAND_HZ", "KEYS", "channels", "repetition_values", "pooled_interval",
+           "DI_BAND_HZ", "KEYS", "channels", "repetition_values", "repetition_means",
+           "pooled_interval",
            "gains_table", "theta_panels", "design_columns", "summary_table",
            "metric_table", "paper_table", "design_table"]
 
@@ -55,12 +56,17 @@ def repetition_values(scenes: pd.DataFrame, values: pd.Series) -> pd.DataFrame:
     return g.mean().unstack("repetition")
 
 
+def repetition_means(scenes: pd.DataFrame, values: pd.Series) -> np.ndarray:
+    """Mean of ``values`` (one per scene row) over the scenes of each repetition, in
+    the order of the repetitions (one value for scenes without a ``repetition``)."""
+    rep = scenes["repetition"] if "repetition" in scenes else pd.Series(0, index=scenes.index)
+    return values.groupby(rep, sort=True).mean().to_numpy()
+
+
 def pooled_interval(scenes: pd.DataFrame, values: pd.Series) -> Interval:
     """The mean of ``values`` over all ``scenes`` and its 95 % t interval over the
     repetitions (each repetition's mean over its scenes is one independent value)."""
-    rep = scenes["repetition"] if "repetition" in scenes else pd.Series(0, index=scenes.index)
-    per = values.groupby(rep, sort=True).mean()
-    iv = mean_interval(per.to_numpy())
+    iv = mean_interval(repetition_means(scenes, values))
     return Interval(float(values.mean()), iv.low, iv.high, iv.n)
 
 
