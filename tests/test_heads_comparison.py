@@ -99,7 +99,7 @@ def test_table_and_markdown_come_from_the_figures():
         cells = rows[q].split(" | ")[1:3]
         assert all(("±" in c) == (k in figs["ears"]["intervals"]) for c in cells), rows[q]
     assert sum("±" in rows[q] for q in tab.quantity) == 7
-    assert "95 % t interval over the study's 3 repetitions" in md
+    assert "95 % t interval over the 3 repetitions of each run" in md
     assert tab.loc["g2d_90", "ears_ci95_low"] == pytest.approx(
         figs["ears"]["intervals"]["g2d_90"].low)
     assert np.isnan(tab.loc["di2d_min_db", "ears_ci95_high"])

@@ -90,7 +90,6 @@ DEFAULT_HEAD_POSITION = (3.05, 2.45, 1.2)
 DEFAULT_T60 = 0.4
 
 
-
 class HeadRoom:
     """A head in a room: head-related RIRs from pra's ISM and ray tracing.
 

@@ -211,7 +211,7 @@ def comparison_markdown(figs: dict[str, dict], quick: bool) -> str:
               "the study's from its bar figure. DI of the designs looking straight ahead. "
               f"The study's DI statements: 2-D {PAPER_DI['2d']}; 1-D {PAPER_DI['1d']}.", "",
               "Every fwSegSNR figure is the mean ± the half-width of its 95 % t interval over "
-              f"the study's {' / '.join(map(str, sorted(reps))) or 'one'} repetitions (each "
+              f"the {' / '.join(map(str, sorted(reps))) or '1'} repetitions of each run (each "
               "repetition's mean over its scenes one independent value; the changes paired "
               "per repetition; the smallest margin: the interval of that row). The DI "
               "figures come from the designs alone, which no seed enters: they have no "
