@@ -58,6 +58,10 @@ study:
   target_level_db: 0.0       # equal power at the source
   interferer_level_db: 0.0
   # 7 target azimuths x 2 interferer heights x 6 interferer azimuths = 84 scenes.
+  # Three runs of the grid, each with its own seed (speech material, diffuse tail):
+  # every reported figure carries the 95 % t interval over them (sim/stats.py).
+  repetitions: 3
+  reference: image     # fwSegSNR / SI-SDR reference: the target's image in the channel
 
 beamformer:
   methods: [rlsfi_1d, rlsfi_2d]  # beamforming.METHODS; 1-D: ring grid, 2-D: sphere grid

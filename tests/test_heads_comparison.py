@@ -105,6 +105,18 @@ def test_table_and_markdown_come_from_the_figures():
     assert np.isnan(tab.loc["di2d_min_db", "ears_ci95_high"])
 
 
+def test_compared_scenarios_differ_only_in_the_head():
+    """The two runs are the same study (repetitions included, so that both heads'
+    figures carry intervals) but for the head section and the name."""
+    import yaml
+
+    a, b = (yaml.safe_load(p.read_text()) for p in HEAD_SCENARIOS.values())
+    for d in (a, b):
+        d.pop("name"), d.pop("head")
+    assert a == b
+    assert a["study"]["repetitions"] == 3
+
+
 def test_cli_bad_workers_is_one_line(capsys, tmp_path):
     assert main(["--workers", "0", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
