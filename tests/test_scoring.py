@@ -8,7 +8,14 @@ import pytest
 from scipy.signal import oaconvolve
 
 from sim.metrics import FwSegSnrReference, fwsegsnr, si_sdr
-from sim.study.scoring import DrySpectrum, TargetScorer, effective_response, render
+from sim.study.scoring import (
+    HEAD_MARGIN,
+    DrySpectrum,
+    TargetScorer,
+    effective_response,
+    exact_head,
+    render,
+)
 
 
 def _decaying(rng, m, tau):
@@ -40,6 +47,61 @@ def test_dry_spectrum_render_equals_oaconvolve(t, max_response, m):
         assert got32.dtype == np.float32 and got64.dtype == np.float64
     np.testing.assert_array_equal(render(d32, h, t), d32.render(h, t))
     assert render(d32, h).size == t                  # default: the dry signal's length
+
+
+def _quiet_head_pair(rng, fs=16000, seconds=3):
+    """A speech-like dry signal and a response whose first 512 taps are 1e-5 of the
+    rest (a FIR's pre-ringing before its modelling delay): the render's first frame
+    is ~110 dB below its peak."""
+    t = np.arange(seconds * fs) / fs
+    x = rng.standard_normal(t.size) * 0.1 * (1.2 + np.sin(2 * np.pi * 4 * t))
+    h = _decaying(rng, 4000, 600)
+    h[:512] *= 1e-5
+    return x, h
+
+
+def test_float32_render_exact_head():
+    """The float32 render's quiet head is the float64 convolution (rounded to float32);
+    the block FFTs alone put ~3e-7 of the block's peak there, 4 % of the head's RMS."""
+    rng = np.random.default_rng(19)
+    x, h = _quiet_head_pair(rng)
+    want = oaconvolve(x, h)[:x.size]
+    d32 = DrySpectrum(x, h.size)
+    got = d32.render(h)
+    blocks = d32._blocks(h.astype(np.float32), x.size)          # without the head
+    k = exact_head(blocks.copy(), x, h, d32.block)
+    # the first sample >= -60 dB of the peak is the response's tap 512
+    assert 512 + HEAD_MARGIN <= k <= 512 + HEAD_MARGIN + 10
+    # each head sample is the float64 value rounded to float32 (within one float32 ulp)
+    np.testing.assert_allclose(got[:k], want[:k], rtol=2e-7, atol=0)
+    head_rms = np.sqrt(np.mean(want[:480] ** 2))
+    assert head_rms < 1e-5 * np.max(np.abs(want))
+    # measured: 4.2e-2 (blocks only) and 2.6e-7 (exact head) of the first frame's RMS
+    assert np.max(np.abs(blocks[:480] - want[:480])) > 1e-2 * head_rms
+    assert np.max(np.abs(got[:480] - want[:480])) <= 1e-6 * head_rms
+    # the rest: float32 block rounding, measured 1.8e-7 of the peak
+    assert np.max(np.abs(got - want)) <= 1e-6 * np.max(np.abs(want))
+    assert exact_head(np.zeros(100, np.float32), x, h, 50) == 0       # silence: nothing
+
+
+def test_float32_render_fwsegsnr_equals_float64():
+    """fwSegSNR of float32 renders (float32 analysis) against float64 renders (float64
+    analysis) on the quiet-head pair with an interferer at -10 dB."""
+    rng = np.random.default_rng(19)
+    fs = 16000
+    x, h = _quiet_head_pair(rng, fs)
+    inter = 0.3 * oaconvolve(rng.standard_normal(x.size), h)[:x.size]
+    want_t = oaconvolve(x, h)[:x.size]
+    want = FwSegSnrReference(want_t, fs).score(want_t + inter)
+    d32 = DrySpectrum(x, h.size)
+    i32 = inter.astype(np.float32)
+
+    def score(y_t):
+        return FwSegSnrReference(y_t, fs, dtype=np.float32).score(y_t + i32)
+
+    # measured: 1.9e-4 dB without the exact head, 1e-7 dB with it
+    assert abs(score(d32._blocks(h.astype(np.float32), x.size)) - want) > 5e-5
+    assert score(d32.render(h)) == pytest.approx(want, abs=2e-6)
 
 
 def test_dry_spectrum_refuses_bad_input():

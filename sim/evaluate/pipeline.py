@@ -48,6 +48,10 @@ def per_scene_stage(head, plan: StudyPlan, rirs: Mapping, dry: Mapping,
     return PerScene(methods, designs, noise_stds)
 
 
+def _longest_fir(firs: Mapping) -> int:
+    return max((f.shape[-1] for f in firs.values()), default=1)
+
+
 def eval_inputs(head, plan: StudyPlan, rirs: Mapping, dry: Mapping, firs: Mapping,
                 per_scene: PerScene, executor=None) -> EvalInputs:
     """The units' shared inputs; ``firs``: ``{(look key, method): (N, L)}`` of the fixed
@@ -61,7 +65,7 @@ def eval_inputs(head, plan: StudyPlan, rirs: Mapping, dry: Mapping, firs: Mappin
                         n_mics=head.n_mics, seed=int(plan.seed),
                         noise_stds=per_scene.noise_stds, reference=plan.reference,
                         reference_early_s=plan.reference_early_s,
-                        spectra=dry_spectra(dry, rirs, all_firs))
+                        spectra=dry_spectra(dry, rirs, _longest_fir(all_firs)))
     inputs.mic_renders = mic_renders(inputs, scene_sources(plan.scenes), executor)
     return inputs
 

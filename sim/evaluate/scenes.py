@@ -38,7 +38,7 @@ from sim.selfnoise import noise_output
 from sim.study.asr import image_signal, score_columns
 from sim.study.scoring import DrySpectrum, effective_response, render
 
-__all__ = ["ANALYSIS_DTYPE", "Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit",
+__all__ = ["ANALYSIS_DTYPE", "RENDER_DTYPE", "Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit",
            "channel_response", "dry_spectra", "evaluate", "firs_of", "lpt_makespan",
            "mic_render", "mic_renders", "plan_units", "scene_sources", "score_unit"]
 
@@ -49,10 +49,14 @@ SPLITS = (1, 2, 3, 4, 6, 12)
 RENDER_COST, REFERENCE_COST, SCORE_COST = 1.0, 0.7, 0.85
 #: Precision of the fwSegSNR analysis. float32 frame by frame keeps each frame's
 #: relative precision (a float64 sample cast to float32 keeps 7 digits however quiet
-#: its frame); the renders stay float64, since a float32 block FFT spreads an error of
-#: ~1e-7 of the *block's* peak over every sample and moved quiet frames of the quick
-#: study by up to 1e-2 dB (docs/measurements.md).
+#: its frame).
 ANALYSIS_DTYPE = np.float32
+#: Precision of the renders (:func:`dry_spectra`). A float32 block FFT spreads ~3e-7 of
+#: the block's peak over every sample; :class:`sim.study.scoring.DrySpectrum` recomputes
+#: the quiet head of each render in float64, which carried almost all of the error (the
+#: first analysis frame, before the FIR's modelling delay); measured against float64
+#: renders in docs/measurements.md.
+RENDER_DTYPE = np.float32
 
 
 @dataclass(frozen=True)
@@ -149,12 +153,12 @@ class EvalInputs:
     spectra: dict = field(default_factory=dict)
 
 
-def dry_spectra(dry: Mapping, rirs: Mapping, firs: Mapping) -> dict:
-    """``{source name: DrySpectrum}`` (float64) of ``dry`` for responses up to the
-    longest RIR + longest FIR - 1 samples (the effective responses)."""
-    longest = (max(r.shape[-1] for r in rirs.values())
-               + max((f.shape[-1] for f in firs.values()), default=1) - 1)
-    return {k: DrySpectrum(x, longest, dtype=np.float64) for k, x in dry.items()}
+def dry_spectra(dry: Mapping, rirs: Mapping, fir_length: int) -> dict:
+    """``{source name: DrySpectrum}`` (:data:`RENDER_DTYPE`) of ``dry`` for responses up
+    to the longest RIR + ``fir_length`` - 1 samples (the effective responses through
+    FIR filters of up to ``fir_length`` taps; 1: the RIRs alone)."""
+    longest = max(r.shape[-1] for r in rirs.values()) + int(fir_length) - 1
+    return {k: DrySpectrum(x, longest, dtype=RENDER_DTYPE) for k, x in dry.items()}
 
 
 @dataclass

@@ -33,6 +33,7 @@ from sim.evaluate.scenes import (
     EvalInputs,
     SceneSources,
     Unit,
+    dry_spectra,
     mic_renders,
     scene_sources,
     score_unit,
@@ -120,7 +121,8 @@ def _perturbed_array(scenario, plan, level, seed, head, cache_dir) -> _Array:
     metrics = ("fwsegsnr", *[m for m in plan.metrics if m not in ("fwsegsnr", "asr")])
     inputs = EvalInputs(rirs=rirs, firs={}, dry=dry, n=n, fs=plan.fs, metrics=metrics,
                         ref_mic=frontmost_mic(head), n_mics=head.n_mics, seed=seed,
-                        noise_stds=stds, noise_tag="noise")
+                        noise_stds=stds, noise_tag="noise",
+                        spectra=dry_spectra(dry, rirs, plan.fir_length))
     inputs.mic_renders = mic_renders(inputs, scene_sources(plan.scenes))
     return _Array(true_head, np.ones(head.n_mics) if gains is None else gains, inputs)
 

@@ -26,7 +26,8 @@ from sim.metrics import FwSegSnrReference, SiSdrReference, pesq_wb, stoi
 from sim.metrics.signals import as_signal
 from sim.evaluate.plan import DEFAULT_METRICS, KNOWN_METRICS
 
-__all__ = ["DrySpectrum", "effective_response", "render", "naive_output", "TargetScorer"]
+__all__ = ["DrySpectrum", "HEAD_LEVEL", "HEAD_MARGIN", "effective_response", "exact_head",
+           "render", "naive_output", "TargetScorer"]
 
 
 #: The precisions of the fast path (float64 is the exact path, float32 the fast one).
@@ -34,6 +35,15 @@ _DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
 #: Bytes of block spectra transformed at a time in :meth:`DrySpectrum.render` (the
 #: temporaries stay in the CPU caches).
 _CHUNK_BYTES = 1 << 21
+#: A float32 render's head, up to its first sample of at least this fraction of the
+#: first block's peak (-60 dB), is recomputed in float64 (:meth:`DrySpectrum.render`): a float32 block
+#: FFT puts ~3e-7 of the block's peak on every sample, which swamps the quiet samples
+#: before the response's delay (a beamformer's modelling delay) and the dry signal's
+#: onset; later quiet stretches were measured not to move the study's scores.
+HEAD_LEVEL = 1e-3
+#: Samples past that first sample also recomputed (two 30 ms analysis frames at 16 kHz),
+#: so that no analysis frame straddles the onset with float32 rounding at its start.
+HEAD_MARGIN = 1024
 
 
 def _precision(dtype) -> np.dtype:
@@ -82,6 +92,13 @@ class DrySpectrum:
     one FFT of the response and one inverse FFT per block (about a third of
     oaconvolve's work, and float32 halves the memory traffic again).
 
+    In float32 the rounding of a block FFT is ~3e-7 of the block's peak on every
+    sample, whatever the sample's own level; the quiet head of a render (before the
+    response's delay and the signal's onset, some 150 dB below its peak in the study)
+    would carry it. :meth:`render` therefore recomputes the head exactly, in float64
+    from the dry signal (:func:`exact_head`), so float32 renders are safe for
+    frame-by-frame metrics.
+
     Parameters
     ----------
     dry : array_like, shape (T,)
@@ -102,6 +119,8 @@ class DrySpectrum:
         B, the hop between blocks.
     spectra : ndarray, complex, shape (n_blocks, n_fft // 2 + 1)
         About ``4 T`` bytes (float32) to ``8 T`` bytes (float64) for the default sizes.
+    dry : ndarray, shape (T,)
+        The dry signal itself (a reference, not a copy).
     """
 
     def __init__(self, dry, max_response: int, *, dtype=np.float32):
@@ -113,6 +132,7 @@ class DrySpectrum:
         if m < 1:
             raise ValueError(f"max_response must be >= 1 sample, got {max_response}")
         self.n_samples, self.max_response, self.dtype = x.size, m, d
+        self.dry = x                    # not copied: the float64 source of exact_head
         full = 1 << (x.size + m - 2).bit_length()           # one block holds it all
         self.n_fft = min(1 << max(16, (4 * m - 1).bit_length()),
                          max(full, next_fast_len(2 * m, real=True)))
@@ -141,12 +161,20 @@ class DrySpectrum:
 
         Returns
         -------
-        ndarray, shape (min(n_samples, T + M - 1),), of this object's dtype.
+        ndarray, shape (min(n_samples, T + M - 1),), of this object's dtype; in float32
+        its head (:func:`exact_head`) is the float64 convolution rounded to float32.
         """
-        h = np.asarray(response, dtype=self.dtype)
-        if h.ndim != 1 or not 1 <= h.size <= self.max_response:
+        h64 = np.asarray(response, dtype=np.float64)
+        if h64.ndim != 1 or not 1 <= h64.size <= self.max_response:
             raise ValueError(f"response must be 1-D with 1..{self.max_response} samples "
-                             f"(max_response), got shape {h.shape}")
+                             f"(max_response), got shape {h64.shape}")
+        out = self._blocks(h64.astype(self.dtype, copy=False), n_samples)
+        if self.dtype == np.float32:
+            exact_head(out, self.dry, h64, self.block)
+        return out
+
+    def _blocks(self, h: np.ndarray, n_samples: int | None) -> np.ndarray:
+        """Overlap-add of the block spectra times ``h``'s spectrum, in ``self.dtype``."""
         total = self.n_samples + h.size - 1
         n = min(self.n_samples if n_samples is None else int(n_samples), total)
         hs = scipy.fft.rfft(h, self.n_fft, workers=1)
@@ -161,6 +189,40 @@ class DrySpectrum:
             # each block's tail (n_fft - B <= B samples) overlaps the next block only
             out[(s + 1) * B:(e + 1) * B].reshape(e - s, B)[:, :tail] += y[:, B:]
         return out[:n]             # out holds >= n samples: (nb + 1) B >= n + B
+
+
+def exact_head(out: np.ndarray, dry: np.ndarray, response: np.ndarray, span: int) -> int:
+    """Overwrite the quiet head of a render with the float64 convolution, in place.
+
+    The head is ``out[:k]``, ``k`` = :data:`HEAD_MARGIN` samples past the first sample
+    whose magnitude reaches :data:`HEAD_LEVEL` of the peak of ``out[:span]`` (the first
+    block, whose FFT's rounding the head carries). Convolution is causal, so
+    ``out[:k]`` depends on ``dry[:k]`` and ``response[:k]`` only: one small float64
+    convolution (:func:`scipy.signal.oaconvolve`).
+
+    Parameters
+    ----------
+    out : ndarray, shape (n,)
+        A render of ``dry * response`` (float32), modified in place.
+    dry : ndarray, shape (T,)
+        The dry signal.
+    response : ndarray, shape (M,), float64
+        The impulse response.
+    span : int
+        Samples of the first block, >= 1.
+
+    Returns
+    -------
+    int
+        ``k``, the number of samples recomputed (0 where ``out[:span]`` is all zero).
+    """
+    mag = np.abs(out[:span])
+    peak = float(mag.max(initial=0.0))
+    if peak == 0.0:
+        return 0
+    k = min(out.size, int(np.argmax(mag >= HEAD_LEVEL * peak)) + HEAD_MARGIN)
+    out[:k] = oaconvolve(np.asarray(dry[:k], np.float64), response[:k])[:k]
+    return k
 
 
 def render(dry, response: np.ndarray, n_samples: int | None = None) -> np.ndarray:
