@@ -80,11 +80,9 @@ MARGIN_2D_OVER_INPUT_DB = 2.5
 #: docs/measurements.md). .ci/run checks this table under a second kernel. Any real
 #: change of a stage (speech material or levels, RIRs, head model, design, FIR, metric)
 #: moves at least one of the 238 numbers by far more. The file holds the engine's
-#: float32 renders (sim.evaluate.scenes.RENDER_DTYPE, the quiet head exact) and float32
-#: fwSegSNR analysis (ANALYSIS_DTYPE); it was checked against the previous file, made
-#: by float64 renders (which a float64-render run still reproduced within 6.7e-7 dB):
-#: every number within 4.1e-4 dB (a min column; the means within 8.8e-5 dB), the
-#: float32 renders' error (docs/measurements.md).
+#: float32 fwSegSNR analysis (sim.evaluate.scenes.ANALYSIS_DTYPE); it was checked
+#: against the previous file, made by the float64 analysis: every number within
+#: 9.9e-5 dB (the float32 error; docs/measurements.md).
 GOLDEN_ATOL_DB = 5e-5
 
 
@@ -164,16 +162,14 @@ def test_score_unit_matches_mix_and_metrics(small_setup):
         got.update(score_unit(inputs, unit)[0].values)
     ref_in = m.images["target"][m0][:n]
     mix_in = m.mixture[m0][:n]
-    # float32 renders (the quiet head exact) and float32 fwSegSNR analysis, measured
-    # within 7.5e-6 dB here (float64 renders: 3e-5 dB); SI-SDR (float64 sums of the
-    # float32 renders) within 3.9e-7 dB
-    assert got["input_db"] == pytest.approx(fwsegsnr(ref_in, mix_in, sc.fs), abs=2e-5)
-    assert got["input_si_sdr_db"] == pytest.approx(si_sdr(ref_in, mix_in), abs=1e-6)
+    # fwSegSNR: float32 analysis, measured within 3e-5 dB here; SI-SDR: float64 sums
+    assert got["input_db"] == pytest.approx(fwsegsnr(ref_in, mix_in, sc.fs), abs=1e-4)
+    assert got["input_si_sdr_db"] == pytest.approx(si_sdr(ref_in, mix_in), abs=1e-8)
     # beamformer output of the 12-channel mixture, the naive way
     y_t = sum(np.convolve(m.images["target"][k][:n], design.fir[k])[:n] for k in range(12))
     y = sum(np.convolve(m.mixture[k][:n], design.fir[k])[:n] for k in range(12))
-    assert got["rlsfi_2d_db"] == pytest.approx(fwsegsnr(y_t, y, sc.fs), abs=2e-5)
-    assert got["rlsfi_2d_si_sdr_db"] == pytest.approx(si_sdr(y_t, y), abs=1e-6)
+    assert got["rlsfi_2d_db"] == pytest.approx(fwsegsnr(y_t, y, sc.fs), abs=1e-4)
+    assert got["rlsfi_2d_si_sdr_db"] == pytest.approx(si_sdr(y_t, y), abs=1e-7)
 
 
 def test_target_scorer_equals_metrics():

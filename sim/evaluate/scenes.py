@@ -38,8 +38,8 @@ from sim.selfnoise import noise_output
 from sim.study.asr import image_signal, score_columns
 from sim.study.scoring import DrySpectrum, effective_response, render
 
-__all__ = ["ANALYSIS_DTYPE", "RENDER_DTYPE", "Channel", "EvalInputs", "SceneSources", "SceneScores", "Unit",
-           "channel_response", "dry_spectra", "evaluate", "firs_of", "lpt_makespan",
+__all__ = ["ANALYSIS_DTYPE", "RENDER_DTYPE", "Channel", "EvalInputs", "SceneSources",
+           "SceneScores", "Unit", "channel_response", "dry_spectra", "evaluate", "firs_of", "lpt_makespan",
            "mic_render", "mic_renders", "plan_units", "scene_sources", "score_unit"]
 
 #: Pieces a target group may be split into (:func:`plan_units`).
@@ -51,12 +51,13 @@ RENDER_COST, REFERENCE_COST, SCORE_COST = 1.0, 0.7, 0.85
 #: relative precision (a float64 sample cast to float32 keeps 7 digits however quiet
 #: its frame).
 ANALYSIS_DTYPE = np.float32
-#: Precision of the renders (:func:`dry_spectra`). A float32 block FFT spreads ~3e-7 of
-#: the block's peak over every sample; :class:`sim.study.scoring.DrySpectrum` recomputes
-#: the quiet head of each render in float64, which carried almost all of the error (the
-#: first analysis frame, before the FIR's modelling delay); measured against float64
-#: renders in docs/measurements.md.
-RENDER_DTYPE = np.float32
+#: Precision of the renders (:func:`dry_spectra`), a measured choice. A float32 block
+#: FFT spreads ~3e-7 of the block's peak over every sample; with the quiet head of each
+#: render exact (:class:`sim.study.scoring.DrySpectrum`) float32 renders stay within
+#: 4.6e-4 dB of float64 on the quick study, but that rounding noise is re-drawn by any
+#: tiny change of a response, so OpenBLAS kernels then disagree by up to 3.0e-4 dB per
+#: scene, beyond the 1e-4 dB bound of tools/compare_kernels.py (docs/measurements.md).
+RENDER_DTYPE = np.float64
 
 
 @dataclass(frozen=True)
