@@ -11,7 +11,8 @@
   scattered to every worker once, each item is a task of its own.
 
 Every worker, local or Dask, and the in-process path first limit BLAS to one thread
-(:mod:`sim.blas` says why) and import the scenario's plugins
+(:mod:`sim.blas` says why), keep freed memory for reuse (:mod:`sim.allocator`) and
+import the scenario's plugins
 (:func:`sim.plugins.import_plugins`, idempotent), before any work. An item that fails
 (a worker killed, an exception) is resubmitted up to ``retries`` times; after that its
 outcome carries the exception and the caller decides.
@@ -29,6 +30,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
+from sim.allocator import keep_freed_memory
 from sim.blas import blas_threads, limit_blas_threads
 
 __all__ = ["CONNECT_TIMEOUT_S", "Executor", "Outcome", "check_scheduler", "connect",
@@ -101,8 +103,10 @@ def worker_name() -> str:
 
 
 def prepare_worker(plugins: Sequence[str] = ()) -> None:
-    """What every worker does before any work: one BLAS thread, the plugins imported."""
+    """What every worker does before any work: one BLAS thread, freed memory kept for
+    reuse, the plugins imported."""
     limit_blas_threads(1)
+    keep_freed_memory()
     if plugins:
         from sim.plugins import import_plugins
 
@@ -206,6 +210,7 @@ class Executor:
         self.scheduler = scheduler
         self.plugins = tuple(plugins)
         self._client, self._own_client = client, False
+        keep_freed_memory()             # this process's part of the run (forks inherit it)
         if scheduler is not None and client is None:
             check_scheduler(scheduler)          # fails in seconds, before any work
 
