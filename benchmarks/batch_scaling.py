@@ -1,6 +1,7 @@
 """Trials per second of the Monte-Carlo batch with 1 and 2 local Dask workers.
 
     python benchmarks/batch_scaling.py [--trials 24] [--duration 6] [--repeat 2]
+        [--workers 1 2] [--render float32 [float64]]
 
 Both runs execute exactly the same trials (0 .. trials-1 of scenarios/montecarlo.yaml:
 hybrid rooms, 1..3 interferers, 1024-tap designs) after a warm-up that (a) computes the
@@ -11,6 +12,11 @@ not timed (a fresh cluster per run, one at a time); the runs are interleaved
 (1, 2, 1, 2 workers) and the best and
 median are reported; the time of a run is the wall time of ``run_batch`` on a started cluster
 (its design tasks are cache hits). Prints trials/s per worker count and the ratio.
+
+``--render float32 float64`` also interleaves the precision of the renders
+(:data:`sim.evaluate.scenes.RENDER_DTYPE`, set on every worker before the run; float64
+is the path before float32 renders) and prints the ratio float32 / float64 at each
+worker count.
 """
 
 from __future__ import annotations
@@ -37,6 +43,17 @@ def _warm_imports():
     return os.getpid()
 
 
+def _set_render_dtype(name: str) -> str:
+    """Set :data:`sim.evaluate.scenes.RENDER_DTYPE` in this process (run on a worker);
+    returns the module's file (the tree the worker imports: run with PYTHONPATH=.)."""
+    import numpy as np
+
+    import sim.evaluate.scenes
+
+    sim.evaluate.scenes.RENDER_DTYPE = np.dtype(name)
+    return sim.evaluate.scenes.__file__
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "montecarlo.yaml")
@@ -44,6 +61,8 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=6.0, help="speech per trial, s")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--repeat", type=int, default=2, help="interleaved repetitions")
+    ap.add_argument("--render", nargs="+", default=["float32"], choices=["float32", "float64"],
+                    help="precision(s) of the renders, interleaved (default float32)")
     ap.add_argument("--cache", type=Path, default=None,
                     help="cache directory (default $HEADROOM_CACHE or ./.cache/headroom)")
     args = ap.parse_args(argv)
@@ -68,39 +87,58 @@ def main(argv=None) -> int:
     print(f"warm-up: {len(looks)} looks x {len(sc.beamformer.names)} methods "
           f"({recomputed} computed, the rest cached) in {time.perf_counter() - t0:.1f} s")
 
-    walls: dict = {k: [] for k in args.workers}
-    per_trial: dict = {k: [] for k in args.workers}
+    runs = [(k, r) for k in args.workers for r in args.render]
+    walls: dict = {run: [] for run in runs}
+    per_trial: dict = {run: [] for run in runs}
     with tempfile.TemporaryDirectory(prefix="hr_bench_") as tmp:
         # interleaved repetitions (other load on the machine hits both alike); one
         # cluster and client at a time, started (untimed) for each run
         for rep in range(args.repeat):
-            for k in args.workers:
+            for k, render in runs:
                 with LocalCluster(n_workers=k, threads_per_worker=1, processes=True,
                                   dashboard_address="127.0.0.1:0", host="127.0.0.1") as cl, \
                         Client(cl) as c:
                     c.wait_for_workers(k)
                     c.run(_warm_imports)
+                    files = set(c.run(_set_render_dtype, render).values())
+                    if rep == 0:
+                        print(f"  workers import {sorted(files)}")
                     t = time.perf_counter()
-                    res = batch.run_batch(sc, Path(tmp) / f"w{k}_{rep}", trials=args.trials,
+                    res = batch.run_batch(sc, Path(tmp) / f"w{k}_{render}_{rep}",
+                                          trials=args.trials,
                                           client=c, cache_dir=cache, cache_rirs=False,
                                           progress=False, write_report=False)
                     wall = time.perf_counter() - t
                 assert not res.failed and len(res.ran) == args.trials, res.failed
                 assert res.designs["recomputed"] == 0, res.designs
-                walls[k].append(wall)
-                per_trial[k].append(float(res.table["elapsed_s"].mean()))
-                print(f"  rep {rep}: {k} worker(s): {args.trials} trials in {wall:.2f} s = "
-                      f"{args.trials / wall:.3f} trials/s (mean {per_trial[k][-1]:.2f} s of "
-                      "compute per trial on a worker)", flush=True)
-    rates = {k: args.trials / min(w) for k, w in walls.items()}
-    for k in args.workers:
-        print(f"{k} worker(s): best {rates[k]:.3f} trials/s, median "
-              f"{args.trials / statistics.median(walls[k]):.3f} trials/s")
-    if 1 in rates and 2 in rates:
-        med = {k: args.trials / statistics.median(walls[k]) for k in (1, 2)}
-        print(f"ratio 2 workers / 1 worker: {rates[2] / rates[1]:.2f} (best runs), "
-              f"{med[2] / med[1]:.2f} (medians); cpu count {os.cpu_count()}")
+                walls[(k, render)].append(wall)
+                per_trial[(k, render)].append(float(res.table["elapsed_s"].mean()))
+                print(f"  rep {rep}: {k} worker(s), {render} renders: {args.trials} trials in "
+                      f"{wall:.2f} s = {args.trials / wall:.3f} trials/s (mean "
+                      f"{per_trial[(k, render)][-1]:.2f} s of compute per trial on a worker)",
+                      flush=True)
+    _summary(args, walls)
     return 0
+
+
+def _summary(args, walls: dict) -> None:
+    """Best and median trials/s of every (workers, render) and their ratios."""
+    best = {run: args.trials / min(w) for run, w in walls.items()}
+    med = {run: args.trials / statistics.median(w) for run, w in walls.items()}
+    for (k, render) in walls:
+        print(f"{k} worker(s), {render} renders: best {best[(k, render)]:.3f} trials/s, "
+              f"median {med[(k, render)]:.3f} trials/s")
+    for render in args.render:
+        if (1, render) in best and (2, render) in best:
+            print(f"ratio 2 workers / 1 worker ({render}): "
+                  f"{best[(2, render)] / best[(1, render)]:.2f} (best runs), "
+                  f"{med[(2, render)] / med[(1, render)]:.2f} (medians); "
+                  f"cpu count {os.cpu_count()}")
+    for k in args.workers:
+        if (k, "float32") in best and (k, "float64") in best:
+            print(f"ratio float32 / float64 renders at {k} worker(s): "
+                  f"{best[(k, 'float32')] / best[(k, 'float64')]:.2f} (best runs), "
+                  f"{med[(k, 'float32')] / med[(k, 'float64')]:.2f} (medians)")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """The study's evaluation stage against a plain best-practice floor, side by side.
 
     python benchmarks/evaluation_floor.py [scenarios/two_speaker.yaml] [--quick]
-        [--workers 2] [--repeat 1] [--repetitions N] [--cache DIR]
+        [--workers 2] [--repeat 1] [--repetitions N] [--floor-render float64 [float32]]
+        [--cache DIR] [--reference-csv RESULTS_CSV]
 
 Both sides compute every score of the study (fwSegSNR and SI-SDR of the input and of
 every beamformer, every scene, every repetition: ``--repetitions`` overrides
@@ -13,9 +14,10 @@ reuse as in the engine: :mod:`sim.allocator`):
   its ``timings["evaluation_s"]`` is the time compared);
 * floor: the same arithmetic done plainly: renders in ``--floor-render`` precision
   (default the engine's, :data:`sim.evaluate.scenes.RENDER_DTYPE`; several values run
-  one floor each, interleaved), each dry signal's block spectra once (:class:`sim.study.scoring.DrySpectrum`), only the distinct
-  renders (the interferers at the reference microphone are shared by all target
-  groups, rendered once into shared memory), fwSegSNR with one matrix product for the
+  one floor each, interleaved), each dry signal's block spectra once
+  (:class:`sim.study.scoring.DrySpectrum`), only the distinct renders (the
+  interferers at the reference microphone are shared by all target groups, rendered
+  once into shared memory), fwSegSNR with one matrix product for the
   band filters (:class:`sim.metrics.FwSegSnrReference` in float32), SI-SDR with
   float64 sums (:class:`sim.metrics.SiSdrReference`), tasks dispatched heaviest first;
   the repetitions one after the other (each its own seed's speech and room tail), the
@@ -27,8 +29,7 @@ engine renders in :data:`sim.evaluate.scenes.RENDER_DTYPE` (float64) and analyse
 fwSegSNR in float32 (:data:`sim.evaluate.scenes.ANALYSIS_DTYPE`); a float32 floor's
 agreement is the error of float32 renders (each render's quiet head exact, in
 float64); ``--reference-csv`` compares the engine's scores with another run's
-``results.csv``.
-Runs alternate (engine, floor, engine, floor ...).
+``results.csv``. Runs alternate (engine, floors, engine, floors ...).
 Only the fixed-design studies are supported (no per-scene designs, self-noise,
 PESQ/STOI/ASR): the floor refuses other scenarios.
 """

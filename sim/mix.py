@@ -203,7 +203,7 @@ def mix(dry: Mapping[str, np.ndarray], rirs: Mapping[str, np.ndarray], fs: int,
         h[name] = r
     T = max(x.size for x in sig.values()) + max(r.shape[1] for r in h.values()) - 1
     images = {}
-    for name in dry:
+    for name in dry:        # the direct reference mixture the shortcut is checked against
         img = oaconvolve(h[name], sig[name][None, :], axes=1)
         out = np.zeros((n_mics, T))
         out[:, :img.shape[1]] = img

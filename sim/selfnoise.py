@@ -22,6 +22,7 @@ __all__ = ["image_power", "std_from_powers", "self_noise_std", "self_noise", "no
 
 def image_power(dry: np.ndarray, rir: np.ndarray, n_samples: int) -> float:
     """Mean power of a source's image ``dry * rir`` (N channels, first ``n`` samples)."""
+    # a level (one power per source and scene), not a scored signal: float64
     img = oaconvolve(np.asarray(rir, float), np.asarray(dry, float)[None, :n_samples],
                      axes=1)[:, :n_samples]
     return float(np.mean(img ** 2))
@@ -62,4 +63,5 @@ def self_noise(n_mics: int, n_samples: int, std: float, seed: int) -> np.ndarray
 def noise_output(noise: np.ndarray, fir: np.ndarray) -> np.ndarray:
     """The self-noise at a beamformer output: ``sum_n fir_n * noise_n``, first n samples."""
     n = noise.shape[1]
+    # white noise, not dry speech: nothing to share with the dry spectra; float64 renders
     return oaconvolve(noise, np.asarray(fir, float), axes=1)[:, :n].sum(axis=0)

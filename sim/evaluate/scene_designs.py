@@ -66,7 +66,7 @@ def scene_noise(n_mics: int, n: int, std: float, seed: int, index: int,
 
 def _interference(s, dry, rirs, n, noise):
     x = np.zeros((next(iter(rirs.values())).shape[0], n)) if noise is None else noise.copy()
-    for name, key in s.interferers:
+    for name, key in s.interferers:    # the oracle's covariances (design stage): float64
         x += oaconvolve(np.asarray(rirs[key], float), dry[name][None, :n], axes=1)[:, :n]
     return x
 

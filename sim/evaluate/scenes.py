@@ -39,8 +39,9 @@ from sim.study.asr import image_signal, score_columns
 from sim.study.scoring import DrySpectrum, effective_response, render
 
 __all__ = ["ANALYSIS_DTYPE", "RENDER_DTYPE", "Channel", "EvalInputs", "SceneSources",
-           "SceneScores", "Unit", "channel_response", "dry_spectra", "evaluate", "firs_of", "lpt_makespan",
-           "mic_render", "mic_renders", "plan_units", "scene_sources", "score_unit"]
+           "SceneScores", "Unit", "channel_response", "dry_spectra", "evaluate", "firs_of",
+           "lpt_makespan", "mic_render", "mic_renders", "plan_units", "scene_sources",
+           "score_unit"]
 
 #: Pieces a target group may be split into (:func:`plan_units`).
 SPLITS = (1, 2, 3, 4, 6, 12)

@@ -61,7 +61,7 @@ def scene_mixture(scene, rirs, dry, n: int, noise_std: float | None = None,
     sources = [(scene.target, scene.target_position), *scene.interferers]
     first = np.asarray(rirs[scene.target_position], float)
     x = np.zeros((first.shape[0], n))
-    for name, key in sources:
+    for name, key in sources:      # localisation input, not a scored render: plain float64
         x += oaconvolve(np.asarray(rirs[key], float), dry[name][None, :n], axes=1)[:, :n]
     if noise_std is not None:
         x += scene_noise(first.shape[0], n, noise_std, seed, scene.index)

@@ -76,7 +76,7 @@ def crossfade_convolve(x: np.ndarray, rirs: Sequence, hop: int, n_out: int,
         raise ValueError("crossfade_convolve needs at least one pose")
     h0 = np.asarray(rirs[0], dtype=float)
     N, L = h0.shape
-    if K == 1:
+    if K == 1:          # a still pose; one render of this signal: no spectra to share
         y = oaconvolve(h0, x[None, :], axes=1)[:, :n_out]
         return np.pad(y, ((0, 0), (0, n_out - y.shape[1])))
     hop = int(hop)

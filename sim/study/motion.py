@@ -163,7 +163,7 @@ def moving_images(scenario, plan, head, room, dry: dict, n: int,
     bar.close()
     for name, key in wanted:
         h = room.rir(key, make_directivity(plan.source_directivity, key, hp))
-        img = oaconvolve(h, dry[name][None, :], axes=1)[:, :n]
+        img = oaconvolve(h, dry[name][None, :], axes=1)[:, :n]   # once per source: no reuse
         out.still[(name, key)] = img if gains is None else apply_mic_gains(img, gains)
     return out
 

@@ -36,10 +36,11 @@ _DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
 #: temporaries stay in the CPU caches).
 _CHUNK_BYTES = 1 << 21
 #: A float32 render's head, up to its first sample of at least this fraction of the
-#: first block's peak (-60 dB), is recomputed in float64 (:meth:`DrySpectrum.render`): a float32 block
-#: FFT puts ~3e-7 of the block's peak on every sample, which swamps the quiet samples
-#: before the response's delay (a beamformer's modelling delay) and the dry signal's
-#: onset; later quiet stretches were measured not to move the study's scores.
+#: first block's peak (-60 dB), is recomputed in float64 (:meth:`DrySpectrum.render`):
+#: a float32 block FFT puts ~3e-7 of the block's peak on every sample, which swamps the
+#: quiet samples before the response's delay (a beamformer's modelling delay) and the
+#: dry signal's onset; recomputing later quiet stretches too was measured not to lower
+#: the remaining error (docs/measurements.md).
 HEAD_LEVEL = 1e-3
 #: Samples past that first sample also recomputed (two 30 ms analysis frames at 16 kHz),
 #: so that no analysis frame straddles the onset with float32 rounding at its start.
@@ -96,8 +97,8 @@ class DrySpectrum:
     sample, whatever the sample's own level; the quiet head of a render (before the
     response's delay and the signal's onset, some 150 dB below its peak in the study)
     would carry it. :meth:`render` therefore recomputes the head exactly, in float64
-    from the dry signal (:func:`exact_head`), so float32 renders are safe for
-    frame-by-frame metrics.
+    from the dry signal (:func:`exact_head`); the rest of the rounding stays (its
+    effect on fwSegSNR is measured in docs/measurements.md).
 
     Parameters
     ----------
