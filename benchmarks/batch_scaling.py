@@ -1,7 +1,7 @@
 """Trials per second of the Monte-Carlo batch with 1 and 2 local Dask workers.
 
     python benchmarks/batch_scaling.py [--trials 24] [--duration 6] [--repeat 2]
-        [--workers 1 2] [--render float32 [float64]]
+        [--workers 1 2] [--render float64 [float32]]
 
 Both runs execute exactly the same trials (0 .. trials-1 of scenarios/montecarlo.yaml:
 hybrid rooms, 1..3 interferers, 1024-tap designs) after a warm-up that (a) computes the
@@ -13,10 +13,10 @@ not timed (a fresh cluster per run, one at a time); the runs are interleaved
 median are reported; the time of a run is the wall time of ``run_batch`` on a started cluster
 (its design tasks are cache hits). Prints trials/s per worker count and the ratio.
 
-``--render float32 float64`` also interleaves the precision of the renders
-(:data:`sim.evaluate.scenes.RENDER_DTYPE`, set on every worker before the run; float64
-is the path before float32 renders) and prints the ratio float32 / float64 at each
-worker count.
+``--render float64 float32`` also interleaves the precision of the renders
+(:data:`sim.evaluate.scenes.RENDER_DTYPE`, float64 by default, set on every worker
+before the run) and prints the ratio float32 / float64 at each worker count. Run it
+with ``PYTHONPATH=.`` so that the workers import this tree (it prints which).
 """
 
 from __future__ import annotations
@@ -61,8 +61,9 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=6.0, help="speech per trial, s")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--repeat", type=int, default=2, help="interleaved repetitions")
-    ap.add_argument("--render", nargs="+", default=["float32"], choices=["float32", "float64"],
-                    help="precision(s) of the renders, interleaved (default float32)")
+    ap.add_argument("--render", nargs="+", default=["float64"], choices=["float64", "float32"],
+                    help="precision(s) of the renders, interleaved (default float64, the "
+                         "engine's RENDER_DTYPE)")
     ap.add_argument("--cache", type=Path, default=None,
                     help="cache directory (default $HEADROOM_CACHE or ./.cache/headroom)")
     args = ap.parse_args(argv)
