@@ -154,7 +154,7 @@ def test_score_unit_matches_mix_and_metrics(small_setup):
     firs = {("look", "rlsfi_2d"): design.fir}
     inputs = EvalInputs(rirs=rirs, firs=firs, dry=dry, n=n, fs=sc.fs,
                         metrics=("fwsegsnr", "si_sdr"), ref_mic=m0, n_mics=head.n_mics,
-                        seed=0, spectra=dry_spectra(dry, rirs, firs))
+                        seed=0, spectra=dry_spectra(dry, rirs, design.fir.shape[1]))
     others = tuple((s.name, s.name) for s in scene.sources if s.name != "target")
     got = {}
     for ch in (Channel("input"), Channel("rlsfi_2d", ("look", "rlsfi_2d"))):
