@@ -57,8 +57,9 @@ reports-baselines: $(STAMP)
 reports-polynomial: $(STAMP)
 	$(PY) -m sim.run scenarios/polynomial.yaml --quick --out reports/polynomial
 
+# the full ASR study, one repetition (206 utterances per row; about 35 min on 2 cores)
 reports-asr: $(STAMP)
-	$(PY) -m sim.run scenarios/two_speaker_asr.yaml --quick --out reports/asr
+	$(PY) -m sim.run scenarios/two_speaker_asr.yaml --repetitions 1 --out reports/asr
 
 reports-motion: $(STAMP)
 	$(PY) -m sim.run scenarios/nodding_head.yaml --quick --out reports/motion/nodding_head
