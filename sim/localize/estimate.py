@@ -60,6 +60,15 @@ METHODS = {m.name: m for m in (
            "deepskyblue"),
 )}
 
+#: Votes within this many grid spacings of a vote mode pool their frames for the
+#: mode's refinement. 0.5: the frames that voted for the mode's own grid point; wider
+#: pools take in frames where two close talkers overlap, whose peaks lie between them
+#: and pull the pooled peak off both.
+POOL_SPACINGS = 0.5
+#: Neighbourhood of a frame's grid maximum whose centroid is its vote, grid spacings.
+CENTROID_SPACINGS = 1.5
+_TINY_WEIGHT = 1e-300
+
 _CACHES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
@@ -161,10 +170,12 @@ def estimate_doa(signals, fs, head, n_sources: int = 1, method: str = "srp_phat"
         STFT length, samples.
     vote_frame_s : float, optional
         None: the ``n_sources`` strongest peaks of one spectrum of the whole signal. A
-        length in s: the strongest direction of every frame that long (half
-        overlapping) is a vote, and the ``n_sources`` modes of the votes are returned
+        length in s: the strongest grid direction of every frame that long (half
+        overlapping) is a vote, the ``n_sources`` modes of the votes are found
         (:mod:`sim.localize.votes`; resolves talkers closer than the array's beam
-        width when each dominates some frames, as speech does).
+        width when each dominates some frames, as speech does), and each mode is
+        refined once on the spectrum pooled over the frames that voted for it (votes
+        within :data:`POOL_SPACINGS` grid spacings of the mode, weighted as votes).
 
     Returns
     -------
@@ -177,14 +188,92 @@ def estimate_doa(signals, fs, head, n_sources: int = 1, method: str = "srp_phat"
         return est.directions[0]
     check_inputs(signals, fs, head, n_sources, method, band_hz)
     positive_number(vote_frame_s, "vote_frame_s", "s")
-    est = estimate_doa_frames(signals, fs, head, 1, method, grid, band_hz,
-                              frame_s=vote_frame_s, hop_s=vote_frame_s / 2, refine=refine,
-                              nfft=nfft)
-    p = est.power[:, 0]
+    sp = _frame_spectra(signals, fs, head, 1, method, grid, band_hz, vote_frame_s,
+                        vote_frame_s / 2, nfft)
+    pg = peak_grid(sp.grid)
+    votes, p = _centroid_votes(sp.values, sp.grid, pg.spacing_rad)
     # a frame's weight: the share of its power the peak's steering explains, in [0, 1]
-    weight = 1.0 - 1.0 / p if METHODS[method].estimator == "music" else p
-    votes = np.array([d.vectors[0] for d in est.directions])
-    return vote_modes(votes, weight, _default_grid() if grid is None else grid, n_sources)[0]
+    weight = 1.0 - 1.0 / p if sp.music else p
+    modes, _ = vote_modes(votes, weight, sp.grid, n_sources)
+    if not refine:
+        return modes
+    found = []
+    for u in modes.vectors:
+        cos = votes @ u
+        near = cos >= min(np.cos(POOL_SPACINGS * pg.spacing_rad), cos.max())
+        w = weight[near] / max(float(weight[near].sum()), _TINY_WEIGHT)
+        # the pooled spectrum is the vote-weighted mean of the frames' spectra: their
+        # factors side by side, each scaled by sqrt(w)
+        fk = (sp.factors[:, near] * np.sqrt(w)[None, :, None, None])
+        fk = np.moveaxis(fk, 1, 2).reshape(fk.shape[0], 1, fk.shape[2], -1)
+        found.append(sp.refine(Directions.from_vectors(u[None]), fk)[0])
+    return Directions(np.concatenate([d.phi for d in found]),
+                      np.concatenate([d.theta for d in found]))
+
+
+def _centroid_votes(values: np.ndarray, grid: Directions, spacing_rad: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Each frame's vote (K, 3) and its peak value (K,) from the spectra (K, M) on the
+    grid: the centroid of the grid maximum and its neighbours (within
+    :data:`CENTROID_SPACINGS` spacings), weighted by their excess over the smallest of
+    them. A sub-grid vote without refining each frame; votes snapped to grid points
+    would split one talker into several modes of the narrow vote kernel."""
+    best = np.argmax(values, axis=1)
+    u = grid.vectors
+    near = u[best] @ u.T >= np.cos(CENTROID_SPACINGS * spacing_rad)       # (K, M)
+    low = np.where(near, values, np.inf).min(axis=1, keepdims=True)
+    w = np.where(near, values - low, 0.0)
+    c = w @ u
+    norm = np.linalg.norm(c, axis=1, keepdims=True)
+    votes = np.where(norm > 0, c / np.where(norm > 0, norm, 1.0), u[best])
+    return votes, values[np.arange(best.size), best]
+
+
+@dataclass(frozen=True, eq=False)
+class _Spectra:
+    """The grid spectra of every analysis frame and what refining a peak needs."""
+
+    head: object
+    method: Method
+    grid: Directions
+    freqs_hz: np.ndarray
+    times_s: np.ndarray
+    factors: np.ndarray            # (F, K, N, r)
+    values: np.ndarray             # (K, M) spectrum on the grid
+
+    @property
+    def music(self) -> bool:
+        return self.method.estimator == "music"
+
+    def refine(self, start: Directions, factors: np.ndarray) -> tuple[Directions, float]:
+        """:func:`refine_peak` of ``start`` on the spectrum of ``factors`` (F, 1, N, r)."""
+        spectrum = music_spectrum if self.music else srp_spectrum
+        norm = "unit" if self.music else "phase"
+        pg = peak_grid(self.grid)
+        # lattices are new directions every time: not cached
+        return refine_peak(
+            lambda q: spectrum(steering_vectors(self.head, self.freqs_hz, q,
+                                                freefield=self.method.freefield,
+                                                normalisation=norm), factors)[0],
+            start, pg.spacing_rad, ring=pg.is_ring)
+
+
+def _frame_spectra(signals, fs, head, n_sources, method, grid, band_hz, frame_s, hop_s,
+                   nfft) -> _Spectra:
+    x, band = check_inputs(signals, fs, head, n_sources, method, band_hz)
+    m = METHODS[method]
+    grid = _default_grid() if grid is None else grid
+    music = m.estimator == "music"
+    _check_memory(x.shape, fs, band, grid.n, frame_s, hop_s, nfft)
+    cov = spatial_covariances(x, fs, band, frame_s=frame_s, hop_s=hop_s, phat=not music,
+                              nfft=nfft)
+    factors = music_factors(cov.matrices, n_sources) if music else \
+        srp_factors(cov.matrices, min(x.shape[0], cov.snapshots))
+    spectrum = music_spectrum if music else srp_spectrum
+    steer = steering_cache(head).get(cov.freqs_hz, grid, freefield=m.freefield,
+                                     normalisation="unit" if music else "phase")
+    return _Spectra(head, m, grid, cov.freqs_hz, cov.times_s, factors,
+                    spectrum(steer, factors))
 
 
 def estimate_doa_frames(signals, fs, head, n_sources: int = 1, method: str = "srp_phat",
@@ -193,41 +282,18 @@ def estimate_doa_frames(signals, fs, head, n_sources: int = 1, method: str = "sr
                         refine: bool = True, nfft: int = DEFAULT_NFFT) -> FrameEstimates:
     """Estimates of every analysis frame (``frame_s`` long, every ``hop_s``; None: one
     frame of the whole signal); other parameters as :func:`estimate_doa`."""
-    x, band = check_inputs(signals, fs, head, n_sources, method, band_hz)
-    m = METHODS[method]
-    grid = _default_grid() if grid is None else grid
-    pg = peak_grid(grid)
-    music = m.estimator == "music"
-    _check_memory(x.shape, fs, band, grid.n, frame_s, hop_s, nfft)
-    cov = spatial_covariances(x, fs, band, frame_s=frame_s, hop_s=hop_s, phat=not music,
-                              nfft=nfft)
-    factors = music_factors(cov.matrices, n_sources) if music else \
-        srp_factors(cov.matrices, min(x.shape[0], cov.snapshots))
-    spectrum = music_spectrum if music else srp_spectrum
-    cache = steering_cache(head)
-    norm = "unit" if music else "phase"
-
-    def steer(dirs):
-        return cache.get(cov.freqs_hz, dirs, freefield=m.freefield, normalisation=norm)
-
-    values = spectrum(steer(grid), factors)                            # (K, M)
-    dirs, power = [], np.zeros((values.shape[0], n_sources))
-    for k, v in enumerate(values):
-        idx = pg.find_peaks(v, n_sources)
+    sp = _frame_spectra(signals, fs, head, n_sources, method, grid, band_hz, frame_s,
+                        hop_s, nfft)
+    pg = peak_grid(sp.grid)
+    dirs, power = [], np.zeros((sp.values.shape[0], n_sources))
+    for k, v in enumerate(sp.values):
         found = []
-        for j, i in enumerate(idx):
-            d, p = grid[int(i)], float(v[i])
+        for j, i in enumerate(pg.find_peaks(v, n_sources)):
+            d, p = sp.grid[int(i)], float(v[i])
             if refine:
-                fk = factors[:, k:k + 1]
-                # lattices are new directions every time: not cached
-                d, p = refine_peak(
-                    lambda q, fk=fk: spectrum(steering_vectors(
-                        head, cov.freqs_hz, q, freefield=m.freefield, normalisation=norm),
-                        fk)[0],
-                    d, pg.spacing_rad, ring=pg.is_ring)
+                d, p = sp.refine(d, sp.factors[:, k:k + 1])
             found.append(d)
             power[k, j] = p
         dirs.append(Directions(np.concatenate([d.phi for d in found]),
                                np.concatenate([d.theta for d in found])))
-    return FrameEstimates(cov.times_s, tuple(dirs), power, method)
-
+    return FrameEstimates(sp.times_s, tuple(dirs), power, method)

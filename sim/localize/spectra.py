@@ -64,11 +64,16 @@ def projected_power(steer: np.ndarray, factors: np.ndarray) -> np.ndarray:
     """
     F, M, N = steer.shape
     _, K, _, r = factors.shape
-    out = np.zeros((M, K))
+    out = np.zeros((M * K,))
+    ones = np.ones(2 * r)
     for f in range(F):
         b = steer[f].conj() @ np.moveaxis(factors[f], 0, 1).reshape(N, K * r)   # (M, K r)
-        out += (b.real ** 2 + b.imag ** 2).reshape(M, K, r).sum(axis=2)
-    return out.T
+        parts = b.view(np.float64)                  # real and imaginary parts side by side
+        np.multiply(parts, parts, out=parts)
+        # the sum over the 2r squares of each (direction, frame) as a matrix-vector
+        # product: a reduction over a short last axis is several times slower
+        out += parts.reshape(M * K, 2 * r) @ ones
+    return out.reshape(M, K).T
 
 
 def srp_spectrum(steer: np.ndarray, factors: np.ndarray) -> np.ndarray:

@@ -41,9 +41,15 @@ def vote_density(votes: np.ndarray, weights: np.ndarray, directions: Directions,
 def _mean_shift(u: np.ndarray, votes: np.ndarray, weights: np.ndarray, kappa: float
                 ) -> np.ndarray:
     for _ in range(_MEAN_SHIFT_STEPS):
-        k = weights * np.exp(kappa * (votes @ u - 1.0))
+        c = votes @ u
+        # scaled by the nearest vote's kernel: the step's direction is unchanged, and a
+        # start far from every vote (exp underflows to 0) still moves towards the nearest
+        k = weights * np.exp(kappa * (c - c.max()))
         nxt = k @ votes
-        nxt /= np.linalg.norm(nxt)
+        norm = np.linalg.norm(nxt)
+        if not norm > 0:
+            return u
+        nxt /= norm
         if 1.0 - nxt @ u < _MEAN_SHIFT_TOL:
             return nxt
         u = nxt
