@@ -235,3 +235,30 @@ def test_votes_resolve_two_close_alternating_talkers(method):
     if method == "srp_phat":
         peaks = estimate_doa(x, FS, HEAD, 2, method)
         assert match_directions(d.vectors, peaks.vectors, 180.0).error_deg.max() > 30.0
+
+
+def test_vote_modes_stay_finite_beyond_every_vote():
+    """All votes in one cluster and two modes asked for: the second start lies far from
+    every vote, where the kernel underflows to 0; its mode stays a finite direction
+    (before the fix the mean shift divided 0 by 0)."""
+    from sim.localize.votes import vote_modes
+
+    c = Directions.from_degrees([100.0, 100.5, 99.5], [85.0, 85.0, 85.0])
+    d, dens = vote_modes(c.vectors, np.ones(3), GRID, 2)
+    assert np.all(np.isfinite(d.vectors))
+    assert np.rad2deg(d[0].angle_to(c[0])[0, 0]) < 0.01
+    assert dens[0] > dens[1]
+
+
+@pytest.mark.parametrize("method", ["srp_phat", "music"])
+def test_voted_estimate_refines_the_mode_off_the_grid(method):
+    """One white-noise source between grid points (azimuth 82.5, theta 87.5 deg, 20 dB
+    SNR), votes of 64 ms frames: the modes of the frames' centroid votes land within
+    1 deg (measured 0.16-0.57 deg), and one refinement on the voters' pooled spectrum
+    within the refinement's 0.19 deg resolution (measured 0.04-0.10 deg)."""
+    d = Directions.from_degrees([82.5], [87.5])
+    x = plane_wave(d, 1.0, 3, snr_db=20)
+    coarse = estimate_doa(x, FS, HEAD, 1, method, vote_frame_s=0.064, refine=False)
+    fine = estimate_doa(x, FS, HEAD, 1, method, vote_frame_s=0.064)
+    assert np.rad2deg(coarse.angle_to(d)[0, 0]) < 1.0
+    assert np.rad2deg(fine.angle_to(d)[0, 0]) < 0.19

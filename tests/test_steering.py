@@ -205,3 +205,24 @@ def test_follow_holds_the_look_while_only_another_talker_is_tracked(monkeypatch)
                               "srp_phat", 0.25, 0.125)
     assert np.allclose(f.directions.vectors, a, atol=1e-6)
     assert not f.frames.tracked[(f.frames.time_s >= 1.5) & (f.frames.time_s < 2.0)].any()
+
+
+def test_asr_steering_differences_pair_the_scenes():
+    """Keyword accuracies of two scenes under both steerings: the difference is the
+    mean of the per-scene differences (hand values -0.1 and -0.3: -0.2), its interval
+    the t interval of those two (t_{0.975,1} = 12.706, std 0.1414: half 1.2706)."""
+    from sim.study.steering_report import asr_steering_differences
+
+    rows = []
+    for mode, kwa in (("oracle", (0.9, 0.8)), ("estimated", (0.8, 0.5))):
+        for i, k in enumerate(kwa):
+            rows.append({"theta_int_deg": 90.0, "target_azimuth_deg": 90.0,
+                         "interferer_azimuth_deg": 45.0 + 120 * i, "steering": mode,
+                         "input_keyword_accuracy": 0.5, "rlsfi_2d_keyword_accuracy": k})
+    d = asr_steering_differences(pd.DataFrame(rows), ["rlsfi_2d"]).set_index("channel")
+    r = d.loc["rlsfi_2d"]
+    assert r.steering == "estimated" and r.n_scenes == 2
+    assert r.reference_kwa == pytest.approx(0.85) and r.steered_kwa == pytest.approx(0.65)
+    assert r.difference_kwa == pytest.approx(-0.2)
+    assert (r.ci95_low_kwa, r.ci95_high_kwa) == pytest.approx((-1.4706, 1.0706), abs=1e-4)
+    assert d.loc["input"].difference_kwa == 0.0

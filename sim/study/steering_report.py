@@ -4,13 +4,17 @@
   target direction; ``estimated``: at the direction localised from the scene's mixture,
   :mod:`sim.evaluate.steering`), as :func:`sim.study.report.write_report` writes it;
 * ``fwsegsnr.csv`` -- the summary table of every mode, with a ``steering`` column;
-* ``asr.csv`` -- likewise, where the study scores speech recognition;
+* ``asr.csv`` -- likewise, where the study scores speech recognition (per target and
+  interferer height, with its Wilson interval, :func:`sim.study.asr.asr_table`);
+* ``asr_steering_differences.csv`` -- there, each channel's keyword accuracy under each
+  steering against the oracle's, scene-paired (:func:`asr_steering_differences`);
 * ``results.csv`` -- one row per (scene, steering);
 * ``doa_errors.csv`` -- one row per scene: the true and estimated target direction, the
   rounded look the design used and the errors (:data:`sim.evaluate.steering.DOA_COLUMNS`);
 * ``steering.md`` -- per method, the mean fwSegSNR of each mode, the mean paired
   difference from oracle steering with its 95 % interval over the scenes, the DOA error
-  distribution and the difference split by the size of the error.
+  distribution and the difference split by the size of the error; with recognition,
+  the keyword accuracies and their paired difference too.
 """
 
 from __future__ import annotations
@@ -26,7 +30,8 @@ from sim.study.asr import asr_table
 from sim.study.report import write_report
 from sim.study.tables import summary_table
 
-__all__ = ["steering_table", "paired_differences", "doa_summary", "write_steering_report"]
+__all__ = ["steering_table", "paired_differences", "asr_steering_differences", "doa_summary",
+           "write_steering_report"]
 
 #: DOA error thresholds of the report's distribution and split, deg.
 ERROR_BINS_DEG = (2.0, 5.0, 10.0, 20.0)
@@ -53,28 +58,57 @@ def _mode(scenes: pd.DataFrame, mode: str) -> pd.DataFrame:
     return scenes[scenes.steering == mode].drop(columns="steering").reset_index(drop=True)
 
 
-def paired_differences(scenes: pd.DataFrame, methods, reference: str = "oracle"
-                       ) -> pd.DataFrame:
-    """Per (mode other than ``reference``, channel): mean fwSegSNR of both, the mean
-    scene-paired difference, its sample std and 95 % t interval, and the scenes."""
+def paired_differences(scenes: pd.DataFrame, methods, reference: str = "oracle", *,
+                       column: str = "{}_db", unit: str = "db") -> pd.DataFrame:
+    """Per (mode other than ``reference``, channel): mean score of both, the mean
+    scene-paired difference, its sample std and 95 % t interval, and the scenes.
+
+    ``column``: the scene table's column of a channel's score (default its fwSegSNR,
+    ``<channel>_db``; ``"{}_keyword_accuracy"``: its keyword accuracy); ``unit``: the
+    suffix of the output's score columns (``difference_<unit>``, ...)."""
     keys = _keys(scenes)
     ref = _mode(scenes, reference).set_index(keys)
     rows = []
     for mode in [m for m in scenes.steering.unique() if m != reference]:
         other = _mode(scenes, mode).set_index(keys).loc[ref.index]
         for ch in ["input", *methods]:
-            d = (other[f"{ch}_db"] - ref[f"{ch}_db"]).to_numpy()
+            r, o = ref[column.format(ch)], other[column.format(ch)]
+            d = (o - r).to_numpy()
             half = float(stats.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size)) \
                 if d.size > 1 else float("nan")
-            rows.append(dict(steering=mode, channel=ch, n_scenes=int(d.size),
-                             reference_db=float(ref[f"{ch}_db"].mean()),
-                             steered_db=float(other[f"{ch}_db"].mean()),
-                             difference_db=float(d.mean()),
-                             difference_std_db=float(d.std(ddof=1)) if d.size > 1 else 0.0,
-                             ci95_low_db=float(d.mean()) - half,
-                             ci95_high_db=float(d.mean()) + half,
-                             reference_std_db=float(ref[f"{ch}_db"].std(ddof=1))))
+            rows.append({"steering": mode, "channel": ch, "n_scenes": int(d.size),
+                         f"reference_{unit}": float(r.mean()),
+                         f"steered_{unit}": float(o.mean()),
+                         f"difference_{unit}": float(d.mean()),
+                         f"difference_std_{unit}": float(d.std(ddof=1)) if d.size > 1 else 0.0,
+                         f"ci95_low_{unit}": float(d.mean()) - half,
+                         f"ci95_high_{unit}": float(d.mean()) + half,
+                         f"reference_std_{unit}": float(r.std(ddof=1))})
     return pd.DataFrame(rows)
+
+
+def asr_steering_differences(scenes: pd.DataFrame, methods) -> pd.DataFrame:
+    """Keyword accuracy (fraction) of each channel under every steering mode against
+    oracle steering, scene-paired (:func:`paired_differences` of
+    ``<channel>_keyword_accuracy``): both steerings recognise the same utterances of
+    the same scene, so only the look differs. The interval is over the scenes; the
+    scenes of one target share its utterances (:mod:`sim.study.asr`), so it spans the
+    interferer positions and repetitions, not new speech material."""
+    return paired_differences(scenes, methods, column="{}_keyword_accuracy", unit="kwa")
+
+
+def _asr_lines(scenes, methods) -> list[str]:
+    d = asr_steering_differences(scenes, methods)
+    lines = ["Keyword accuracy (%) with each steering, and the scene-paired difference "
+             "(estimated - oracle, percentage points) with its 95 % t interval over the "
+             "scenes (`asr_steering_differences.csv`; per target: `asr.csv`):", "",
+             "| channel | scenes | oracle | estimated | difference | 95 % interval |",
+             "| --- | ---: | ---: | ---: | ---: | --- |"]
+    for _, r in d.iterrows():
+        lines.append(f"| {r.channel} | {r.n_scenes} | {100 * r.reference_kwa:.1f} | "
+                     f"{100 * r.steered_kwa:.1f} | {100 * r.difference_kwa:+.1f} | "
+                     f"[{100 * r.ci95_low_kwa:+.1f}, {100 * r.ci95_high_kwa:+.1f}] |")
+    return lines + [""]
 
 
 def doa_summary(doa: pd.DataFrame) -> dict:
@@ -127,6 +161,8 @@ def steering_markdown(scenes, doa, methods, name: str) -> str:
                          f"{r.reference_std_db:.2f} |")
         lines += ["", "The difference by the size of the target's DOA error:", ""]
         lines += _split_lines(scenes, doa, methods, "estimated") + [""]
+        if f"{methods[0]}_keyword_accuracy" in scenes:
+            lines += _asr_lines(scenes, methods)
     s = doa_summary(doa)
     within = ", ".join(f"{v} within {k:g} deg" for k, v in s["within"].items())
     lines += [f"Target DOA error ({doa.method.iloc[0]}, great circle, {s['n']} scenes): "
@@ -151,6 +187,9 @@ def write_steering_report(result, out_dir) -> list[Path]:
     if "asr" in plan.metrics:
         tables["asr.csv"] = pd.concat([asr_table(_mode(scenes, m), plan.methods)
                                        .assign(steering=m) for m in modes], ignore_index=True)
+        if "oracle" in modes and len(modes) > 1:
+            tables["asr_steering_differences.csv"] = asr_steering_differences(
+                scenes, plan.methods)
     if result.doa is not None:
         tables["doa_errors.csv"] = result.doa
     for fname, df in tables.items():
