@@ -5,6 +5,7 @@ Usage::
     python benchmarks/doa_speed.py              # goal: <= 0.5 s per estimate
     python benchmarks/doa_speed.py --repeats 7
     python benchmarks/doa_speed.py --votes      # voted estimate: per-frame vs per-mode refinement
+    python benchmarks/doa_speed.py --votes --scenario scenarios/two_speaker.yaml --scene 0 12
 
 Signal: 4 s of the built-in ``slt`` voice arriving from (azimuth 63, theta 80 deg) as a
 plane wave on the default 12-microphone rigid-sphere head (its transfer functions
@@ -29,6 +30,11 @@ the vote modes (:func:`estimate_doa_frames` + :func:`vote_modes`, what
 ``estimate_doa`` did before), against ``estimate_doa``, which votes with the grid peaks
 and refines each mode once on its voters' pooled spectrum. Both talkers' errors and the
 median time of ``--repeats`` calls of each (steering vectors of the grid cached).
+With ``--scenario`` the signals are instead the first 4 s of the mixture of each
+``--scene`` of a study scenario (:func:`sim.scene.simulate_scene`, its own head and
+room, as ``python -m sim.localize scenes`` renders them), ``srp_phat``, one call each:
+per scene both talkers' errors, then the scenes with both within 10 deg, the median
+errors and the total times.
 """
 
 from __future__ import annotations
@@ -41,11 +47,16 @@ import numpy as np
 from sim.blas import blas_threads
 from sim.geometry import Directions, sphere_grid
 from sim.head.sphere import default_head
-from sim.localize.estimate import estimate_doa, estimate_doa_frames, steering_cache
-from sim.localize.measures import match_directions
-from sim.localize.votes import vote_modes
+from sim.localize.estimate import METHODS, estimate_doa, steering_cache
 from sim.localize.frames import spatial_covariances
+from sim.localize.measures import match_directions
+from sim.localize.peaks import peak_grid
+from sim.localize.refine import refine_peak
 from sim.localize.spectra import music_factors, music_spectrum, srp_factors, srp_spectrum
+from sim.localize.steering import steering_vectors
+from sim.localize.votes import vote_modes
+from sim.scenario import load_scenario
+from sim.scene import build_head, build_room, simulate_scene
 from sim.speech import speech_signal
 
 FS = 16000
@@ -69,13 +80,71 @@ def signals(head, talkers=TALKERS[:1]) -> np.ndarray:
 
 
 def per_frame_votes(x, head, method, grid) -> Directions:
-    """The voted estimate with every frame refined (the former ``estimate_doa``)."""
-    est = estimate_doa_frames(x, FS, head, 1, method, grid, BAND, frame_s=VOTE_FRAME_S,
-                              hop_s=VOTE_FRAME_S / 2)
-    p = est.power[:, 0]
-    weight = 1.0 - 1.0 / p if method.startswith("music") else p
-    votes = np.array([d.vectors[0] for d in est.directions])
-    return vote_modes(votes, weight, grid, 2)[0]
+    """The voted estimate with every frame's lattices computed anew (the former
+    ``estimate_doa``): grid spectra of every frame, each frame's peak refined with fresh
+    steering vectors, weights, vote modes."""
+    m = METHODS[method]
+    music = m.estimator == "music"
+    norm = "unit" if music else "phase"
+    cov = spatial_covariances(x, FS, BAND, frame_s=VOTE_FRAME_S, hop_s=VOTE_FRAME_S / 2,
+                              phat=not music)
+    fac = music_factors(cov.matrices, 1) if music else \
+        srp_factors(cov.matrices, min(x.shape[0], cov.snapshots))
+    spec = music_spectrum if music else srp_spectrum
+    steer = steering_cache(head).get(cov.freqs_hz, grid, freefield=m.freefield,
+                                     normalisation=norm)
+    pg = peak_grid(grid)
+    votes, power = [], []
+    for k, v in enumerate(spec(steer, fac)):
+        i = int(np.argmax(v))
+        d, p = refine_peak(lambda q, fk=fac[:, k:k + 1]: spec(steering_vectors(
+            head, cov.freqs_hz, q, freefield=m.freefield, normalisation=norm), fk)[0],
+            grid[i], pg.spacing_rad, ring=pg.is_ring)
+        votes.append(d.vectors[0])
+        power.append(p)
+    p = np.array(power)
+    return vote_modes(np.array(votes), 1.0 - 1.0 / p if music else p, grid, 2)[0]
+
+
+def scene_votes_main(path, scenes) -> None:
+    """Per-frame against per-mode refinement on study scenes (see the module docstring)."""
+    sc = load_scenario(path)
+    head = build_head(sc)
+    room = build_room(sc, head)
+    grid = sphere_grid(sc.beamformer.grid_step_deg)
+    n = int(round(4.0 * sc.fs))
+    rows = []
+    with blas_threads(1):
+        for k in scenes:
+            scene = sc.scene(k)
+            mix = simulate_scene(sc, scene, duration_s=4.0, head=head, room=room)
+            x = mix.mixture[:, :n]
+            target = scene.targets[0].name
+            names = [target] + [s.name for s in scene.sources if s.name != target]
+            truth = np.vstack([scene.source(nm).direction.vectors for nm in names])
+            t_old, old = timed(lambda: per_frame_votes(x, head, "srp_phat", grid), 1)
+            t_new, new = timed(lambda: estimate_doa(x, sc.fs, head, 2, "srp_phat", grid,
+                                                    BAND, vote_frame_s=VOTE_FRAME_S), 1)
+            e_old, e_new = (_talker_errors(truth, e) for e in (old, new))
+            rows.append((t_old, t_new, *e_old, *e_new))
+            print(f"scene {k:3d} ({scene.label}): per-frame {t_old:.2f} s, target / "
+                  f"interferer {e_old[0]:.2f} / {e_old[1]:.2f} deg | per-mode {t_new:.2f} s, "
+                  f"{e_new[0]:.2f} / {e_new[1]:.2f} deg")
+    r = np.array(rows)
+    for name, cols in (("per-frame", [2, 3]), ("per-mode", [4, 5])):
+        worst = r[:, cols].max(axis=1)
+        print(f"{name:9s}: both within 10 deg in {int((worst <= 10).sum())} / {len(r)} scenes, "
+              f"target within 5 deg in {int((r[:, cols[0]] <= 5).sum())}, median target "
+              f"error {np.median(r[:, cols[0]]):.2f} deg, median worst {np.median(worst):.2f} deg")
+    print(f"time: per-frame {r[:, 0].sum():.1f} s, per-mode {r[:, 1].sum():.1f} s, ratio "
+          f"{r[:, 0].sum() / r[:, 1].sum():.1f}x")
+
+
+def _talker_errors(truth: np.ndarray, est: Directions) -> tuple[float, float]:
+    """Errors (deg) of the target (row 0 of ``truth``) and the interferer, one-to-one."""
+    m = match_directions(truth, est.vectors, 180.0)
+    err = dict(zip((r for r, _ in m.pairs), m.error_deg))
+    return float(err[0]), float(err[1])
 
 
 def votes_main(head, grid, repeats: int) -> None:
@@ -125,9 +194,15 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--votes", action="store_true",
                     help="time the voted two-talker estimate, per-frame vs per-mode refinement")
+    ap.add_argument("--scenario", help="with --votes: localise this study's scene mixtures")
+    ap.add_argument("--scene", type=int, nargs="+", default=[0],
+                    help="with --scenario: scene indices")
     args = ap.parse_args()
     head = default_head()
     grid = sphere_grid(5.0)
+    if args.votes and args.scenario:
+        scene_votes_main(args.scenario, args.scene)
+        return
     if args.votes:
         votes_main(head, grid, args.repeats)
         return

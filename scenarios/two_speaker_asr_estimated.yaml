@@ -70,9 +70,11 @@ study:
   target_level_db: 0.0       # equal power at the source
   interferer_level_db: 0.0
   # 7 target azimuths x 2 interferer heights x 6 interferer azimuths = 84 scenes.
-  # Three runs of the grid, each with its own seed (speech material, diffuse tail):
-  # every reported figure carries the 95 % t interval over them (sim/stats.py).
-  repetitions: 3
+  # One run of the grid (two_speaker_asr.yaml has three): each steering recognises
+  # every scene and each repetition localises all 84 mixtures again, so three would
+  # triple a run of about 15 min on two shared cores. The oracle-estimated difference is
+  # paired by scene; asr.csv keeps its Wilson intervals.
+  repetitions: 1
   reference: image     # fwSegSNR / SI-SDR reference: the target's image in the channel
   steering: [oracle, estimated]   # oracle: the true direction; estimated: localised
   steering_method: srp_phat       # sim.localize.estimate.METHODS

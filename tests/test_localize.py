@@ -251,14 +251,31 @@ def test_vote_modes_stay_finite_beyond_every_vote():
 
 
 @pytest.mark.parametrize("method", ["srp_phat", "music"])
-def test_voted_estimate_refines_the_mode_off_the_grid(method):
-    """One white-noise source between grid points (azimuth 82.5, theta 87.5 deg, 20 dB
-    SNR), votes of 64 ms frames: the modes of the frames' centroid votes land within
-    1 deg (measured 0.16-0.57 deg), and one refinement on the voters' pooled spectrum
-    within the refinement's 0.19 deg resolution (measured 0.04-0.10 deg)."""
+def test_framewise_refinement_reuses_lattices_without_changing_them(method):
+    """64 ms frames of one white-noise source between grid points (azimuth 82.5, theta
+    87.5 deg, 20 dB SNR): every frame's refined peak equals refine_peak with fresh
+    steering vectors (the remembered lattices are the same directions), to 1e-12; the
+    29 frames need far fewer lattices than their 87 refinement levels (measured 6-9),
+    and the voted estimate lies within the refinement's 0.19 deg resolution (measured
+    0.01-0.04 deg)."""
+    from sim.localize import estimate as E
+    from sim.localize.peaks import peak_grid
+    from sim.localize.refine import refine_peak
+    from sim.localize.spectra import srp_spectrum
+
     d = Directions.from_degrees([82.5], [87.5])
     x = plane_wave(d, 1.0, 3, snr_db=20)
-    coarse = estimate_doa(x, FS, HEAD, 1, method, vote_frame_s=0.064, refine=False)
-    fine = estimate_doa(x, FS, HEAD, 1, method, vote_frame_s=0.064)
-    assert np.rad2deg(coarse.angle_to(d)[0, 0]) < 1.0
-    assert np.rad2deg(fine.angle_to(d)[0, 0]) < 0.19
+    sp = E._frame_spectra(x, FS, HEAD, 1, method, GRID, None, 0.064, 0.032, 512)
+    est = estimate_doa_frames(x, FS, HEAD, 1, method, frame_s=0.064, hop_s=0.032)
+    spec = music_spectrum if method == "music" else srp_spectrum
+    norm = "unit" if method == "music" else "phase"
+    pg = peak_grid(GRID)
+    for k, v in enumerate(sp.values):
+        want, _ = refine_peak(lambda q, fk=sp.factors[:, k:k + 1]: spec(steering_vectors(
+            HEAD, sp.freqs_hz, q, normalisation=norm), fk)[0], GRID[int(np.argmax(v))],
+            pg.spacing_rad)
+        np.testing.assert_allclose(est.directions[k].vectors, want.vectors, atol=1e-12)
+        sp.refine(GRID[int(np.argmax(v))], sp.factors[:, k:k + 1])
+    assert len(sp.lattices) <= 20
+    voted = estimate_doa(x, FS, HEAD, 1, method, vote_frame_s=0.064)
+    assert np.rad2deg(voted.angle_to(d)[0, 0]) < 0.19

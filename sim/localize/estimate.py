@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numbers
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -59,15 +59,6 @@ METHODS = {m.name: m for m in (
     Method("music_freefield", "music", True, "broadband MUSIC with free-field delays",
            "deepskyblue"),
 )}
-
-#: Votes within this many grid spacings of a vote mode pool their frames for the
-#: mode's refinement. 0.5: the frames that voted for the mode's own grid point; wider
-#: pools take in frames where two close talkers overlap, whose peaks lie between them
-#: and pull the pooled peak off both.
-POOL_SPACINGS = 0.5
-#: Neighbourhood of a frame's grid maximum whose centroid is its vote, grid spacings.
-CENTROID_SPACINGS = 1.5
-_TINY_WEIGHT = 1e-300
 
 _CACHES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
@@ -170,12 +161,10 @@ def estimate_doa(signals, fs, head, n_sources: int = 1, method: str = "srp_phat"
         STFT length, samples.
     vote_frame_s : float, optional
         None: the ``n_sources`` strongest peaks of one spectrum of the whole signal. A
-        length in s: the strongest grid direction of every frame that long (half
-        overlapping) is a vote, the ``n_sources`` modes of the votes are found
+        length in s: the strongest direction of every frame that long (half
+        overlapping) is a vote, and the ``n_sources`` modes of the votes are returned
         (:mod:`sim.localize.votes`; resolves talkers closer than the array's beam
-        width when each dominates some frames, as speech does), and each mode is
-        refined once on the spectrum pooled over the frames that voted for it (votes
-        within :data:`POOL_SPACINGS` grid spacings of the mode, weighted as votes).
+        width when each dominates some frames, as speech does).
 
     Returns
     -------
@@ -188,50 +177,25 @@ def estimate_doa(signals, fs, head, n_sources: int = 1, method: str = "srp_phat"
         return est.directions[0]
     check_inputs(signals, fs, head, n_sources, method, band_hz)
     positive_number(vote_frame_s, "vote_frame_s", "s")
-    sp = _frame_spectra(signals, fs, head, 1, method, grid, band_hz, vote_frame_s,
-                        vote_frame_s / 2, nfft)
-    pg = peak_grid(sp.grid)
-    votes, p = _centroid_votes(sp.values, sp.grid, pg.spacing_rad)
+    est = estimate_doa_frames(signals, fs, head, 1, method, grid, band_hz,
+                              frame_s=vote_frame_s, hop_s=vote_frame_s / 2, refine=refine,
+                              nfft=nfft)
+    p = est.power[:, 0]
     # a frame's weight: the share of its power the peak's steering explains, in [0, 1]
-    weight = 1.0 - 1.0 / p if sp.music else p
-    modes, _ = vote_modes(votes, weight, sp.grid, n_sources)
-    if not refine:
-        return modes
-    found = []
-    for u in modes.vectors:
-        cos = votes @ u
-        near = cos >= min(np.cos(POOL_SPACINGS * pg.spacing_rad), cos.max())
-        w = weight[near] / max(float(weight[near].sum()), _TINY_WEIGHT)
-        # the pooled spectrum is the vote-weighted mean of the frames' spectra: their
-        # factors side by side, each scaled by sqrt(w)
-        fk = (sp.factors[:, near] * np.sqrt(w)[None, :, None, None])
-        fk = np.moveaxis(fk, 1, 2).reshape(fk.shape[0], 1, fk.shape[2], -1)
-        found.append(sp.refine(Directions.from_vectors(u[None]), fk)[0])
-    return Directions(np.concatenate([d.phi for d in found]),
-                      np.concatenate([d.theta for d in found]))
-
-
-def _centroid_votes(values: np.ndarray, grid: Directions, spacing_rad: float
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Each frame's vote (K, 3) and its peak value (K,) from the spectra (K, M) on the
-    grid: the centroid of the grid maximum and its neighbours (within
-    :data:`CENTROID_SPACINGS` spacings), weighted by their excess over the smallest of
-    them. A sub-grid vote without refining each frame; votes snapped to grid points
-    would split one talker into several modes of the narrow vote kernel."""
-    best = np.argmax(values, axis=1)
-    u = grid.vectors
-    near = u[best] @ u.T >= np.cos(CENTROID_SPACINGS * spacing_rad)       # (K, M)
-    low = np.where(near, values, np.inf).min(axis=1, keepdims=True)
-    w = np.where(near, values - low, 0.0)
-    c = w @ u
-    norm = np.linalg.norm(c, axis=1, keepdims=True)
-    votes = np.where(norm > 0, c / np.where(norm > 0, norm, 1.0), u[best])
-    return votes, values[np.arange(best.size), best]
+    weight = 1.0 - 1.0 / p if METHODS[method].estimator == "music" else p
+    votes = np.array([d.vectors[0] for d in est.directions])
+    return vote_modes(votes, weight, _default_grid() if grid is None else grid, n_sources)[0]
 
 
 @dataclass(frozen=True, eq=False)
 class _Spectra:
-    """The grid spectra of every analysis frame and what refining a peak needs."""
+    """The grid spectra of every analysis frame and what refining a peak needs.
+
+    ``lattices`` remembers the steering vectors of every refinement lattice of the
+    call: a lattice depends only on its centre and step, and the frames of one talker
+    mostly peak at the same grid point and climb to the same sub-grid points, so most
+    frames reuse the lattices of an earlier one (the head's transfer functions of new
+    directions are the costly part of refining)."""
 
     head: object
     method: Method
@@ -240,22 +204,27 @@ class _Spectra:
     times_s: np.ndarray
     factors: np.ndarray            # (F, K, N, r)
     values: np.ndarray             # (K, M) spectrum on the grid
+    lattices: dict = field(default_factory=dict)
 
     @property
     def music(self) -> bool:
         return self.method.estimator == "music"
 
+    def _steer(self, q: Directions) -> np.ndarray:
+        key = (q.phi.tobytes(), q.theta.tobytes())
+        a = self.lattices.get(key)
+        if a is None:
+            a = self.lattices[key] = steering_vectors(
+                self.head, self.freqs_hz, q, freefield=self.method.freefield,
+                normalisation="unit" if self.music else "phase")
+        return a
+
     def refine(self, start: Directions, factors: np.ndarray) -> tuple[Directions, float]:
         """:func:`refine_peak` of ``start`` on the spectrum of ``factors`` (F, 1, N, r)."""
         spectrum = music_spectrum if self.music else srp_spectrum
-        norm = "unit" if self.music else "phase"
         pg = peak_grid(self.grid)
-        # lattices are new directions every time: not cached
-        return refine_peak(
-            lambda q: spectrum(steering_vectors(self.head, self.freqs_hz, q,
-                                                freefield=self.method.freefield,
-                                                normalisation=norm), factors)[0],
-            start, pg.spacing_rad, ring=pg.is_ring)
+        return refine_peak(lambda q: spectrum(self._steer(q), factors)[0],
+                           start, pg.spacing_rad, ring=pg.is_ring)
 
 
 def _frame_spectra(signals, fs, head, n_sources, method, grid, band_hz, frame_s, hop_s,

@@ -32,6 +32,9 @@ __all__ = ["srp_factors", "music_factors", "projected_power", "srp_spectrum",
 #: Smallest mean noise-subspace projection MUSIC divides by (a steering vector inside
 #: the signal subspace in every bin: a noise-free single plane wave).
 MUSIC_FLOOR = 1e-12
+#: Complex products per block of frequencies in :func:`projected_power` (1 MiB: the
+#: block stays in cache).
+_BLOCK_ELEMENTS = 1 << 16
 
 
 def srp_factors(matrices: np.ndarray, rank: int | None = None) -> np.ndarray:
@@ -64,15 +67,20 @@ def projected_power(steer: np.ndarray, factors: np.ndarray) -> np.ndarray:
     """
     F, M, N = steer.shape
     _, K, _, r = factors.shape
-    out = np.zeros((M * K,))
+    fac = np.moveaxis(factors, 1, 2).reshape(F, N, K * r)
+    out = np.zeros(M * K)
     ones = np.ones(2 * r)
-    for f in range(F):
-        b = steer[f].conj() @ np.moveaxis(factors[f], 0, 1).reshape(N, K * r)   # (M, K r)
+    # frequencies in blocks of about _BLOCK_ELEMENTS products: one batched product for a
+    # small lattice (a loop over 122 bins would cost more than the arithmetic), bounded
+    # memory for the whole grid
+    step = max(1, _BLOCK_ELEMENTS // (M * K * r))
+    for lo in range(0, F, step):
+        b = steer[lo:lo + step].conj() @ fac[lo:lo + step]              # (c, M, K r)
         parts = b.view(np.float64)                  # real and imaginary parts side by side
         np.multiply(parts, parts, out=parts)
         # the sum over the 2r squares of each (direction, frame) as a matrix-vector
         # product: a reduction over a short last axis is several times slower
-        out += parts.reshape(M * K, 2 * r) @ ones
+        out += parts.sum(axis=0).reshape(M * K, 2 * r) @ ones
     return out.reshape(M, K).T
 
 
