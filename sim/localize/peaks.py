@@ -49,6 +49,10 @@ class PeakGrid:
         topped up with the largest remaining points at least two spacings away from
         every chosen one if the spectrum has fewer than ``k`` local maxima."""
         v = np.asarray(values, dtype=float)
+        if k == 1:
+            # the largest local maximum is the largest value: skip the neighbour search
+            # (9 ms on the sphere grid, paid by every frame of a framewise estimate)
+            return np.array([int(np.argmax(v))])
         self._pra.values = v[self._order]
         found = [int(self._order[i]) for i in self._pra.find_peaks(k=k)]
         found = sorted(found, key=lambda i: -v[i])

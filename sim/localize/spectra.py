@@ -80,7 +80,7 @@ def projected_power(steer: np.ndarray, factors: np.ndarray) -> np.ndarray:
         np.multiply(parts, parts, out=parts)
         # the sum over the 2r squares of each (direction, frame) as a matrix-vector
         # product: a reduction over a short last axis is several times slower
-        out += parts.sum(axis=0).reshape(M * K, 2 * r) @ ones
+        out += (parts.reshape(-1, M * K, 2 * r) @ ones).sum(axis=0)
     return out.reshape(M, K).T
 
 
