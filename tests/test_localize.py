@@ -279,3 +279,17 @@ def test_framewise_refinement_reuses_lattices_without_changing_them(method):
     assert len(sp.lattices) <= 20
     voted = estimate_doa(x, FS, HEAD, 1, method, vote_frame_s=0.064)
     assert np.rad2deg(voted.angle_to(d)[0, 0]) < 0.19
+
+
+def test_one_peak_is_the_largest_local_maximum():
+    """The shortcut for one peak (the argmax) returns the strongest of the neighbour
+    search's local maxima, on smooth random spectra of the sphere and the ring."""
+    from sim.localize.peaks import peak_grid
+
+    rng = np.random.default_rng(5)
+    for grid in (GRID, ring_grid(5.0)):
+        pg = peak_grid(grid)
+        for _ in range(5):
+            centres = Directions.from_vectors(rng.standard_normal((4, 3)))
+            v = np.exp(8.0 * (grid.vectors @ centres.vectors.T)) @ rng.uniform(0.5, 1, 4)
+            assert pg.find_peaks(v, 1)[0] == pg.find_peaks(v, 2)[0]
