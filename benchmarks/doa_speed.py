@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/doa_speed.py              # goal: <= 0.5 s per estimate
     python benchmarks/doa_speed.py --repeats 7
-    python benchmarks/doa_speed.py --votes      # voted estimate: per-frame vs per-mode refinement
+    python benchmarks/doa_speed.py --votes      # voted estimate: fresh vs remembered lattices
     python benchmarks/doa_speed.py --votes --scenario scenarios/two_speaker.yaml --scene 0 12
 
 Signal: 4 s of the built-in ``slt`` voice arriving from (azimuth 63, theta 80 deg) as a
@@ -25,16 +25,16 @@ one process, one BLAS thread:
 ``--votes``: two talkers (``slt`` as above, ``rms`` from azimuth 78 / theta 90 deg,
 15 deg away, equal level), 4 s, two sources from the votes of 64 ms frames
 (``estimate_doa(..., vote_frame_s=0.064)``, 123 frames). Side by side in one process:
-``per-frame`` refines every frame's peak, weights it by the refined power and returns
-the vote modes (:func:`estimate_doa_frames` + :func:`vote_modes`, what
-``estimate_doa`` did before), against ``estimate_doa``, which votes with the grid peaks
-and refines each mode once on its voters' pooled spectrum. Both talkers' errors and the
-median time of ``--repeats`` calls of each (steering vectors of the grid cached).
+``fresh`` refines every frame's peak with steering vectors computed anew for every
+lattice (what ``estimate_doa`` did before, written out here from the public pieces),
+against ``estimate_doa``, which remembers the lattices of the call (``remembered``).
+Both talkers' errors (equal: the same estimate) and the median time of ``--repeats``
+calls of each (steering vectors of the grid cached; both use the same grid spectra).
 With ``--scenario`` the signals are instead the first 4 s of the mixture of each
 ``--scene`` of a study scenario (:func:`sim.scene.simulate_scene`, its own head and
 room, as ``python -m sim.localize scenes`` renders them), ``srp_phat``, one call each:
-per scene both talkers' errors, then the scenes with both within 10 deg, the median
-errors and the total times.
+per scene both talkers' errors and times, then the scenes with both within 10 deg,
+the median errors and the total times.
 """
 
 from __future__ import annotations
@@ -79,10 +79,10 @@ def signals(head, talkers=TALKERS[:1]) -> np.ndarray:
     return x
 
 
-def per_frame_votes(x, head, method, grid) -> Directions:
-    """The voted estimate with every frame's lattices computed anew (the former
-    ``estimate_doa``): grid spectra of every frame, each frame's peak refined with fresh
-    steering vectors, weights, vote modes."""
+def fresh_lattice_votes(x, head, method, grid) -> Directions:
+    """The voted estimate with every lattice's steering vectors computed anew (the
+    former ``estimate_doa``): grid spectra of every frame, each frame's peak refined,
+    weights, vote modes."""
     m = METHODS[method]
     music = m.estimator == "music"
     norm = "unit" if music else "phase"
@@ -107,7 +107,7 @@ def per_frame_votes(x, head, method, grid) -> Directions:
 
 
 def scene_votes_main(path, scenes) -> None:
-    """Per-frame against per-mode refinement on study scenes (see the module docstring)."""
+    """Fresh against remembered lattices on study scenes (see the module docstring)."""
     sc = load_scenario(path)
     head = build_head(sc)
     room = build_room(sc, head)
@@ -122,21 +122,21 @@ def scene_votes_main(path, scenes) -> None:
             target = scene.targets[0].name
             names = [target] + [s.name for s in scene.sources if s.name != target]
             truth = np.vstack([scene.source(nm).direction.vectors for nm in names])
-            t_old, old = timed(lambda: per_frame_votes(x, head, "srp_phat", grid), 1)
+            t_old, old = timed(lambda: fresh_lattice_votes(x, head, "srp_phat", grid), 1)
             t_new, new = timed(lambda: estimate_doa(x, sc.fs, head, 2, "srp_phat", grid,
                                                     BAND, vote_frame_s=VOTE_FRAME_S), 1)
             e_old, e_new = (_talker_errors(truth, e) for e in (old, new))
             rows.append((t_old, t_new, *e_old, *e_new))
-            print(f"scene {k:3d} ({scene.label}): per-frame {t_old:.2f} s, target / "
-                  f"interferer {e_old[0]:.2f} / {e_old[1]:.2f} deg | per-mode {t_new:.2f} s, "
-                  f"{e_new[0]:.2f} / {e_new[1]:.2f} deg")
+            print(f"scene {k:3d} ({scene.label}): fresh {t_old:.2f} s, target / "
+                  f"interferer {e_old[0]:.2f} / {e_old[1]:.2f} deg | remembered "
+                  f"{t_new:.2f} s, {e_new[0]:.2f} / {e_new[1]:.2f} deg")
     r = np.array(rows)
-    for name, cols in (("per-frame", [2, 3]), ("per-mode", [4, 5])):
+    for name, cols in (("fresh", [2, 3]), ("remembered", [4, 5])):
         worst = r[:, cols].max(axis=1)
-        print(f"{name:9s}: both within 10 deg in {int((worst <= 10).sum())} / {len(r)} scenes, "
+        print(f"{name:10s}: both within 10 deg in {int((worst <= 10).sum())} / {len(r)} scenes, "
               f"target within 5 deg in {int((r[:, cols[0]] <= 5).sum())}, median target "
               f"error {np.median(r[:, cols[0]]):.2f} deg, median worst {np.median(worst):.2f} deg")
-    print(f"time: per-frame {r[:, 0].sum():.1f} s, per-mode {r[:, 1].sum():.1f} s, ratio "
+    print(f"time: fresh {r[:, 0].sum():.1f} s, remembered {r[:, 1].sum():.1f} s, ratio "
           f"{r[:, 0].sum() / r[:, 1].sum():.1f}x")
 
 
@@ -155,13 +155,13 @@ def votes_main(head, grid, repeats: int) -> None:
     with blas_threads(1):
         for method in ("srp_phat", "music", "srp_phat_freefield"):
             estimate_doa(x, FS, head, 2, method, grid, BAND, vote_frame_s=VOTE_FRAME_S)
-            t_old, old = timed(lambda: per_frame_votes(x, head, method, grid), repeats)
+            t_old, old = timed(lambda: fresh_lattice_votes(x, head, method, grid), repeats)
             t_new, new = timed(lambda: estimate_doa(x, FS, head, 2, method, grid, BAND,
                                                     vote_frame_s=VOTE_FRAME_S), repeats)
             e_old = match_directions(truth.vectors, old.vectors, 180.0).error_deg
             e_new = match_directions(truth.vectors, new.vectors, 180.0).error_deg
-            print(f"{method:18s} per-frame {t_old:.2f} s, errors {e_old[0]:.2f} / "
-                  f"{e_old[1]:.2f} deg | per-mode {t_new:.2f} s, errors {e_new[0]:.2f} / "
+            print(f"{method:18s} fresh {t_old:.2f} s, errors {e_old[0]:.2f} / "
+                  f"{e_old[1]:.2f} deg | remembered {t_new:.2f} s, errors {e_new[0]:.2f} / "
                   f"{e_new[1]:.2f} deg | ratio {t_old / t_new:.1f}x")
 
 
@@ -193,7 +193,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--votes", action="store_true",
-                    help="time the voted two-talker estimate, per-frame vs per-mode refinement")
+                    help="time the voted two-talker estimate, fresh vs remembered lattices")
     ap.add_argument("--scenario", help="with --votes: localise this study's scene mixtures")
     ap.add_argument("--scene", type=int, nargs="+", default=[0],
                     help="with --scenario: scene indices")
