@@ -14,6 +14,7 @@ from sim.stats import (
     equivalent,
     intervals_agree,
     mean_interval,
+    p_text,
     proportion_interval,
 )
 from sim.study.claims import claims
@@ -99,6 +100,23 @@ def test_claims_decided_with_intervals_and_tost():
                 scenes=_scenes([(2.0, 4.0), (2.2, 4.1), (1.9, 3.8)]))
     assert [c["reproduced"] for c in ok] == [True, True, True]
     assert "TOST" in ok[2]["evidence"]
+    # the 2-D change is exactly 0 in every repetition: no spread, TOST p = 0 -> "< 0.001"
+    assert "p < 0.001" in ok[2]["evidence"] and "p = 0.0" not in ok[2]["evidence"]
+    # with spread: the p value of the two one-sided t tests, two significant digits
+    x = np.array([0.21, 0.05, 0.33])
+    p = equivalent(x, 0.5)[1]
+    assert p == pytest.approx(0.0323, abs=1e-4)        # scipy ttest_1samp, measured 0.03232
+    spread = _scenes([(2.0, 4.0), (2.2, 4.1), (1.9, 3.8)])
+    spread.loc[spread.theta_int_deg < 90, "rlsfi_2d_db"] += np.repeat(x, 4)
+    ev = claims(summary_table(spread), scenes=spread)[2]["evidence"]
+    assert "p = 0.032;" in ev
+
+
+def test_p_values_are_never_printed_as_zero():
+    assert p_text(0.0004) == "p < 0.001" and p_text(0.0) == "p < 0.001"
+    assert p_text(0.04) == "p = 0.04" and p_text(0.0012) == "p = 0.0012"
+    assert p_text(0.123) == "p = 0.12" and p_text(0.999) == "p > 0.99"
+    assert p_text(float("nan")) == "p = n/a"
 
 
 def test_early_response_and_measures():
@@ -165,3 +183,45 @@ def test_repetitions_seeds_and_refusals():
     for old, bad in (("repetitions: 3", "repetitions: 0"), ("reference: image", "reference: late")):
         with pytest.raises(ScenarioError, match=bad.split(":")[0]):
             parse_scenario(yaml.safe_load(text.replace(old, bad)))
+
+
+def test_fwsegsnr_figure_whiskers_are_the_tables_intervals():
+    """fwsegsnr.png: the whiskers span the summary table's 95 % interval columns (the t
+    interval over the repetitions), not the min..max over the interferer azimuths,
+    which are drawn as separate marks; one repetition: no whiskers."""
+    import matplotlib.pyplot as plt
+    from matplotlib.container import BarContainer
+
+    from sim.study.figures import fwsegsnr_figure
+    from sim.study.tables import channels
+
+    methods = ["rlsfi_1d", "rlsfi_2d"]
+    sc = _scenes([(2.0, 4.0), (2.2, 4.1), (1.9, 3.8)])
+    sc.loc[sc.repetition == 1, "input_db"] += 0.3          # every channel with spread
+    s = summary_table(sc)
+    fig = fwsegsnr_figure(s, methods, "test")
+    thetas = list(dict.fromkeys(s.theta_int_deg))
+    assert len(fig.axes) == len(thetas)
+    for ax, theta in zip(fig.axes, thetas):
+        part = s[s.theta_int_deg == theta]
+        bars = [c for c in ax.containers if isinstance(c, BarContainer)]
+        assert len(bars) == len(channels(methods))
+        for bc, ch in zip(bars, channels(methods)):
+            segs = bc.errorbar.lines[2][0].get_segments()
+            low = [min(sg[:, 1]) for sg in segs]
+            high = [max(sg[:, 1]) for sg in segs]
+            np.testing.assert_allclose(low, part[f"{ch}_ci95_low_db"], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(high, part[f"{ch}_ci95_high_db"], rtol=0, atol=1e-12)
+            assert not np.allclose(low, part[f"{ch}_min_db"])
+        labels = ax.get_legend_handles_labels()[1]
+        if ax is fig.axes[0]:
+            assert "lowest scene (interferer azimuth)" in labels
+            assert "highest scene (interferer azimuth)" in labels
+    assert "95 % t interval over 3 repetitions" in fig.texts[0].get_text()
+    plt.close(fig)
+    one = summary_table(sc[sc.repetition == 0])
+    fig = fwsegsnr_figure(one, methods, "test")
+    bars = [c for c in fig.axes[0].containers if isinstance(c, BarContainer)]
+    assert all(bc.errorbar is None for bc in bars)
+    assert "one repetition: no interval" in fig.texts[0].get_text()
+    plt.close(fig)
