@@ -60,6 +60,10 @@ METHODS = {m.name: m for m in (
            "deepskyblue"),
 )}
 
+#: Bytes of refinement-lattice steering vectors one call remembers (about 115 lattices of
+#: 49 directions at the default 122 bins).
+LATTICE_MEMORY = 128 * 2 ** 20
+
 _CACHES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
@@ -214,9 +218,13 @@ class _Spectra:
         key = (q.phi.tobytes(), q.theta.tobytes())
         a = self.lattices.get(key)
         if a is None:
-            a = self.lattices[key] = steering_vectors(
-                self.head, self.freqs_hz, q, freefield=self.method.freefield,
-                normalisation="unit" if self.music else "phase")
+            a = steering_vectors(self.head, self.freqs_hz, q,
+                                 freefield=self.method.freefield,
+                                 normalisation="unit" if self.music else "phase")
+            # bounded: the oldest lattices go first (a long signal climbs many)
+            while self.lattices and (len(self.lattices) + 1) * a.nbytes > LATTICE_MEMORY:
+                self.lattices.pop(next(iter(self.lattices)))
+            self.lattices[key] = a
         return a
 
     def refine(self, start: Directions, factors: np.ndarray) -> tuple[Directions, float]:
