@@ -235,3 +235,61 @@ def test_votes_resolve_two_close_alternating_talkers(method):
     if method == "srp_phat":
         peaks = estimate_doa(x, FS, HEAD, 2, method)
         assert match_directions(d.vectors, peaks.vectors, 180.0).error_deg.max() > 30.0
+
+
+def test_vote_modes_stay_finite_beyond_every_vote():
+    """All votes in one cluster and two modes asked for: the second start lies far from
+    every vote, where the kernel underflows to 0; its mode stays a finite direction
+    (before the fix the mean shift divided 0 by 0)."""
+    from sim.localize.votes import vote_modes
+
+    c = Directions.from_degrees([100.0, 100.5, 99.5], [85.0, 85.0, 85.0])
+    d, dens = vote_modes(c.vectors, np.ones(3), GRID, 2)
+    assert np.all(np.isfinite(d.vectors))
+    assert np.rad2deg(d[0].angle_to(c[0])[0, 0]) < 0.01
+    assert dens[0] > dens[1]
+
+
+@pytest.mark.parametrize("method", ["srp_phat", "music"])
+def test_framewise_refinement_reuses_lattices_without_changing_them(method):
+    """64 ms frames of one white-noise source between grid points (azimuth 82.5, theta
+    87.5 deg, 20 dB SNR): every frame's refined peak equals refine_peak with fresh
+    steering vectors (the remembered lattices are the same directions), to 1e-12; the
+    29 frames need far fewer lattices than their 87 refinement levels (measured 6-9),
+    and the voted estimate lies within the refinement's 0.19 deg resolution (measured
+    0.01-0.04 deg)."""
+    from sim.localize import estimate as E
+    from sim.localize.peaks import peak_grid
+    from sim.localize.refine import refine_peak
+    from sim.localize.spectra import srp_spectrum
+
+    d = Directions.from_degrees([82.5], [87.5])
+    x = plane_wave(d, 1.0, 3, snr_db=20)
+    sp = E._frame_spectra(x, FS, HEAD, 1, method, GRID, None, 0.064, 0.032, 512)
+    est = estimate_doa_frames(x, FS, HEAD, 1, method, frame_s=0.064, hop_s=0.032)
+    spec = music_spectrum if method == "music" else srp_spectrum
+    norm = "unit" if method == "music" else "phase"
+    pg = peak_grid(GRID)
+    for k, v in enumerate(sp.values):
+        want, _ = refine_peak(lambda q, fk=sp.factors[:, k:k + 1]: spec(steering_vectors(
+            HEAD, sp.freqs_hz, q, normalisation=norm), fk)[0], GRID[int(np.argmax(v))],
+            pg.spacing_rad)
+        np.testing.assert_allclose(est.directions[k].vectors, want.vectors, atol=1e-12)
+        sp.refine(GRID[int(np.argmax(v))], sp.factors[:, k:k + 1])
+    assert len(sp.lattices) <= 20
+    voted = estimate_doa(x, FS, HEAD, 1, method, vote_frame_s=0.064)
+    assert np.rad2deg(voted.angle_to(d)[0, 0]) < 0.19
+
+
+def test_one_peak_is_the_largest_local_maximum():
+    """The shortcut for one peak (the argmax) returns the strongest of the neighbour
+    search's local maxima, on smooth random spectra of the sphere and the ring."""
+    from sim.localize.peaks import peak_grid
+
+    rng = np.random.default_rng(5)
+    for grid in (GRID, ring_grid(5.0)):
+        pg = peak_grid(grid)
+        for _ in range(5):
+            centres = Directions.from_vectors(rng.standard_normal((4, 3)))
+            v = np.exp(8.0 * (grid.vectors @ centres.vectors.T)) @ rng.uniform(0.5, 1, 4)
+            assert pg.find_peaks(v, 1)[0] == pg.find_peaks(v, 2)[0]

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numbers
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -59,6 +59,10 @@ METHODS = {m.name: m for m in (
     Method("music_freefield", "music", True, "broadband MUSIC with free-field delays",
            "deepskyblue"),
 )}
+
+#: Bytes of refinement-lattice steering vectors one call remembers (about 115 lattices of
+#: 49 directions at the default 122 bins).
+LATTICE_MEMORY = 128 * 2 ** 20
 
 _CACHES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
@@ -187,16 +191,55 @@ def estimate_doa(signals, fs, head, n_sources: int = 1, method: str = "srp_phat"
     return vote_modes(votes, weight, _default_grid() if grid is None else grid, n_sources)[0]
 
 
-def estimate_doa_frames(signals, fs, head, n_sources: int = 1, method: str = "srp_phat",
-                        grid: Directions | None = None, band_hz=None, *,
-                        frame_s: float | None = 0.5, hop_s: float | None = 0.25,
-                        refine: bool = True, nfft: int = DEFAULT_NFFT) -> FrameEstimates:
-    """Estimates of every analysis frame (``frame_s`` long, every ``hop_s``; None: one
-    frame of the whole signal); other parameters as :func:`estimate_doa`."""
+@dataclass(frozen=True, eq=False)
+class _Spectra:
+    """The grid spectra of every analysis frame and what refining a peak needs.
+
+    ``lattices`` remembers the steering vectors of every refinement lattice of the
+    call: a lattice depends only on its centre and step, and the frames of one talker
+    mostly peak at the same grid point and climb to the same sub-grid points, so most
+    frames reuse the lattices of an earlier one (the head's transfer functions of new
+    directions are the costly part of refining)."""
+
+    head: object
+    method: Method
+    grid: Directions
+    freqs_hz: np.ndarray
+    times_s: np.ndarray
+    factors: np.ndarray            # (F, K, N, r)
+    values: np.ndarray             # (K, M) spectrum on the grid
+    lattices: dict = field(default_factory=dict)
+
+    @property
+    def music(self) -> bool:
+        return self.method.estimator == "music"
+
+    def _steer(self, q: Directions) -> np.ndarray:
+        key = (q.phi.tobytes(), q.theta.tobytes())
+        a = self.lattices.get(key)
+        if a is None:
+            a = steering_vectors(self.head, self.freqs_hz, q,
+                                 freefield=self.method.freefield,
+                                 normalisation="unit" if self.music else "phase")
+            # bounded: the oldest lattices go first (a long signal climbs many)
+            while self.lattices and (len(self.lattices) + 1) * a.nbytes > LATTICE_MEMORY:
+                self.lattices.pop(next(iter(self.lattices)))
+            self.lattices[key] = a
+        return a
+
+    def refine(self, start: Directions, factors: np.ndarray) -> tuple[Directions, float]:
+        """:func:`refine_peak` of ``start`` on the spectrum of ``factors`` (F, 1, N, r)."""
+        spectrum = music_spectrum if self.music else srp_spectrum
+        pg = peak_grid(self.grid)
+        return refine_peak(lambda q: spectrum(self._steer(q), factors)[0],
+                           start, pg.spacing_rad, ring=pg.is_ring)
+
+
+def _frame_spectra(signals, fs, head, n_sources, method, grid, band_hz, frame_s, hop_s,
+                   nfft) -> _Spectra:
     x, band = check_inputs(signals, fs, head, n_sources, method, band_hz)
     m = METHODS[method]
     grid = _default_grid() if grid is None else grid
-    pg = peak_grid(grid)
     music = m.estimator == "music"
     _check_memory(x.shape, fs, band, grid.n, frame_s, hop_s, nfft)
     cov = spatial_covariances(x, fs, band, frame_s=frame_s, hop_s=hop_s, phat=not music,
@@ -204,30 +247,30 @@ def estimate_doa_frames(signals, fs, head, n_sources: int = 1, method: str = "sr
     factors = music_factors(cov.matrices, n_sources) if music else \
         srp_factors(cov.matrices, min(x.shape[0], cov.snapshots))
     spectrum = music_spectrum if music else srp_spectrum
-    cache = steering_cache(head)
-    norm = "unit" if music else "phase"
+    steer = steering_cache(head).get(cov.freqs_hz, grid, freefield=m.freefield,
+                                     normalisation="unit" if music else "phase")
+    return _Spectra(head, m, grid, cov.freqs_hz, cov.times_s, factors,
+                    spectrum(steer, factors))
 
-    def steer(dirs):
-        return cache.get(cov.freqs_hz, dirs, freefield=m.freefield, normalisation=norm)
 
-    values = spectrum(steer(grid), factors)                            # (K, M)
-    dirs, power = [], np.zeros((values.shape[0], n_sources))
-    for k, v in enumerate(values):
-        idx = pg.find_peaks(v, n_sources)
+def estimate_doa_frames(signals, fs, head, n_sources: int = 1, method: str = "srp_phat",
+                        grid: Directions | None = None, band_hz=None, *,
+                        frame_s: float | None = 0.5, hop_s: float | None = 0.25,
+                        refine: bool = True, nfft: int = DEFAULT_NFFT) -> FrameEstimates:
+    """Estimates of every analysis frame (``frame_s`` long, every ``hop_s``; None: one
+    frame of the whole signal); other parameters as :func:`estimate_doa`."""
+    sp = _frame_spectra(signals, fs, head, n_sources, method, grid, band_hz, frame_s,
+                        hop_s, nfft)
+    pg = peak_grid(sp.grid)
+    dirs, power = [], np.zeros((sp.values.shape[0], n_sources))
+    for k, v in enumerate(sp.values):
         found = []
-        for j, i in enumerate(idx):
-            d, p = grid[int(i)], float(v[i])
+        for j, i in enumerate(pg.find_peaks(v, n_sources)):
+            d, p = sp.grid[int(i)], float(v[i])
             if refine:
-                fk = factors[:, k:k + 1]
-                # lattices are new directions every time: not cached
-                d, p = refine_peak(
-                    lambda q, fk=fk: spectrum(steering_vectors(
-                        head, cov.freqs_hz, q, freefield=m.freefield, normalisation=norm),
-                        fk)[0],
-                    d, pg.spacing_rad, ring=pg.is_ring)
+                d, p = sp.refine(d, sp.factors[:, k:k + 1])
             found.append(d)
             power[k, j] = p
         dirs.append(Directions(np.concatenate([d.phi for d in found]),
                                np.concatenate([d.theta for d in found])))
-    return FrameEstimates(cov.times_s, tuple(dirs), power, method)
-
+    return FrameEstimates(sp.times_s, tuple(dirs), power, method)
