@@ -5,7 +5,8 @@
   :mod:`sim.evaluate.steering`), as :func:`sim.study.report.write_report` writes it;
 * ``fwsegsnr.csv`` -- the summary table of every mode, with a ``steering`` column;
 * ``asr.csv`` -- likewise, where the study scores speech recognition (per target and
-  interferer height, with its Wilson interval, :func:`sim.study.asr.asr_table`);
+  interferer height, with its bootstrap interval by utterance,
+  :func:`sim.study.asr.asr_table`);
 * ``asr_steering_differences.csv`` -- there, each channel's keyword accuracy under each
   steering against the oracle's, scene-paired (:func:`asr_steering_differences`);
 * ``results.csv`` -- one row per (scene, steering);
@@ -91,9 +92,10 @@ def asr_steering_differences(scenes: pd.DataFrame, methods) -> pd.DataFrame:
     """Keyword accuracy (fraction) of each channel under every steering mode against
     oracle steering, scene-paired (:func:`paired_differences` of
     ``<channel>_keyword_accuracy``): both steerings recognise the same utterances of
-    the same scene, so only the look differs. The interval is over the scenes; the
-    scenes of one target share its utterances (:mod:`sim.study.asr`), so it spans the
-    interferer positions and repetitions, not new speech material."""
+    the same scene, so only the look differs. The interval is over the scenes; each
+    scene of a row scores its own share of the target's utterances
+    (:func:`sim.study.asr.assign_utterances`), so it spans the interferer positions,
+    the speech material and the repetitions."""
     return paired_differences(scenes, methods, column="{}_keyword_accuracy", unit="kwa")
 
 
