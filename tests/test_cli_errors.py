@@ -315,16 +315,23 @@ def test_ctrl_c_exits_130_fast_with_one_line(tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "sim.run", str(path), "--quick", "--out",
                           str(tmp_path / "o"), "--cache", str(cache), "--no-progress"],
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=dict(os.environ, PYTHONPATH=str(ROOT)))
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                         # SIGINT as a terminal delivers it: a suite started in the
+                         # background of a non-interactive shell (`cmd &`) ignores SIGINT,
+                         # its children inherit that, and Python then leaves it ignored
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 240
     while not list(cache.rglob("rir/*/*.npz")) and time.monotonic() < deadline:
         time.sleep(0.2)                                  # until the RIRs are stored
     time.sleep(1.0)
+    # the run must still be going, or the test says nothing about Ctrl-C
+    assert p.poll() is None, f"the run ended (status {p.returncode}) before the interrupt"
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=120)
+    out, err = p.communicate(timeout=120)
     waited = time.monotonic() - t0
-    assert p.returncode == 130, err
+    assert p.returncode == 130, (f"status {p.returncode} {waited:.1f} s after SIGINT; "
+                                 f"stderr: {err[-500:]!r}; stdout: {out[-500:]!r}")
     assert "Traceback" not in err and "sim.run: interrupted" in err, err
     assert "kept" in err and list(cache.rglob("design/*/*.npz"))
     assert waited < 30, waited                            # measured ~1 s
