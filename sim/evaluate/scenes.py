@@ -261,19 +261,19 @@ class _UnitAsr:
     image: dict
 
 
-def _recognise(inputs: EvalInputs, asr: _UnitAsr, signal: np.ndarray, indices) -> list:
+def _recognise(fs: float, utterances: list, delay: int, signal: np.ndarray,
+               indices) -> list:
     if not indices:
         return []
-    return recognise_utterances(signal, inputs.fs, [asr.utterances[i] for i in indices],
-                                delay=asr.delay)
+    return recognise_utterances(signal, fs, [utterances[i] for i in indices], delay=delay)
 
 
 def _unit_asr(inputs: EvalInputs, unit: Unit, target_render: np.ndarray) -> _UnitAsr:
     need = sorted({i for s in unit.scenes for i in inputs.asr_assignment[s.index]})
     delay = direct_path_delay(channel_response(inputs, unit.channel, unit.target_position))
-    asr = _UnitAsr(unit.channel.prefix, inputs.asr_utterances[unit.target], delay, {})
-    asr.image.update(zip(need, _recognise(inputs, asr, target_render, need)))
-    return asr
+    utts = inputs.asr_utterances[unit.target]
+    image = dict(zip(need, _recognise(inputs.fs, utts, delay, target_render, need)))
+    return _UnitAsr(unit.channel.prefix, utts, delay, image)
 
 
 def _scene_asr(inputs: EvalInputs, asr: _UnitAsr, index: int, mixture: np.ndarray) -> dict:
@@ -281,7 +281,8 @@ def _scene_asr(inputs: EvalInputs, asr: _UnitAsr, index: int, mixture: np.ndarra
     on the scene's own utterances (:func:`sim.study.asr.assign_utterances`)."""
     mine = inputs.asr_assignment[index]
     return {**scene_asr(image_signal(asr.channel), mine, [asr.image[i] for i in mine]),
-            **scene_asr(asr.channel, mine, _recognise(inputs, asr, mixture, mine))}
+            **scene_asr(asr.channel, mine, _recognise(inputs.fs, asr.utterances, asr.delay,
+                                                      mixture, mine))}
 
 
 def _chunks(scenes: tuple, size: int) -> list[tuple]:

@@ -262,15 +262,14 @@ def asr_differences(utterances: pd.DataFrame, methods: Sequence[str], seed: int 
              for t in dict.fromkeys(utterances.theta_int_deg)] + [("all scenes", hits)]
     rows = []
     for k, (title, part) in enumerate(conds):
-        clusters = part.groupby(_clusters(part), sort=True)
+        by = [part[c] for c in _clusters(part)]
         reps = part.repetition.nunique() if "repetition" in part else 1
         for b, a in pairs:
-            d = (part[b] - part[a]).groupby([part[c] for c in _clusters(part)]).agg(
-                ["sum", "size"])
+            d = (part[b] - part[a]).groupby(by).agg(["sum", "size"])    # one row a cluster
             iv = cluster_interval(d["sum"], KEYWORDS_PER_UTTERANCE * d["size"], seed + k)
             rows.append({"condition": title, "signal": b, "minus": a,
                          "difference": iv.estimate, "ci95_low": iv.low,
-                         "ci95_high": iv.high, "n_utterances": clusters.ngroups,
+                         "ci95_high": iv.high, "n_utterances": len(d),
                          "n_repetitions": reps,
                          "n_scenes": len(part.groupby(index[:-1]).size())})
     return pd.DataFrame(rows)
