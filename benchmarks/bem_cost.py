@@ -33,13 +33,18 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--subdivisions", type=int, nargs="+", default=[2, 3])
     ap.add_argument("--freq", type=float, default=1000.0)
+    ap.add_argument("--mesh", default="nao_like",
+                    help="the shipped mesh of the full set (default nao_like)")
+    ap.add_argument("--full", action="store_true",
+                    help="compute the full set end to end (else: one solve per band, "
+                         "times the grid's solves per band)")
     args = ap.parse_args(argv)
 
     import trimesh
 
     from sim.cache import Cache
     from sim.geometry import Directions, sphere_grid
-    from sim.head.bem_solve import backend, bytes_needed, field_from_densities
+    from sim.head.bem_solve import backend, field_from_densities
     from sim.head.mesh import MeshHead
     from sim.head.sphere import DEFAULT_MIC_DEG
 
@@ -66,42 +71,59 @@ def main(argv=None) -> int:
               f"peak RSS so far {rss / 1e9:.2f} GB", flush=True)
     print(f"backend: bempp-cl {backend()}")
 
-    # the full set, band by band, on the 1280-triangle sphere (nao_like has the same size)
-    base = MeshHead(trimesh.creation.icosphere(subdivisions=3, radius=radius), mics,
-                    cache=Cache(enabled=False))
+    print()
+    full_set(args.mesh, args.full)
+    return 0
+
+
+def full_set(mesh: str, run_all: bool) -> None:
+    """The full set on a shipped mesh with the EARS microphones, at 1.1 m: solves on
+    MeshHead's frequency grid, the surface integral there for 2522 directions, the
+    interpolation to the 512 FIR bins. ``run_all``: the whole computation, timed; else
+    one solve and one integral per band, times the grid's count in that band."""
+    from sim.cache import Cache
+    from sim.geometry import sphere_grid
+    from sim.head.bem_solve import bytes_needed
+    from sim.head.factory import make_head
+    from sim.head.mesh import MeshHead
+
+    shipped = make_head("mesh", mesh_path=mesh, layout="ears")
+    head = MeshHead(shipped.mesh, shipped.mics.given_m, source_distance=1.1,
+                    cache=Cache(enabled=False), name=mesh)
+    grid = sphere_grid(5)
     f = np.fft.rfftfreq(1024, 1 / 16000.0)
     f = f[(f > 0) & (f <= 8000)]
-    bands = np.array([base.band_of(x) for x in f])
-    measured = {v: (t, e) for v, _, _, t, e, _ in rows}
-    peak = max(r[5] for r in rows)
-    v2, f2, _, t2, e2, _ = sorted(rows)[-1]
-    if len(rows) > 1:
-        v1, _, _, t1, _, _ = sorted(rows)[-2]
-        print(f"measured growth of the solve time from {v1} to {v2} vertices: "
-              f"V^{np.log(t2 / t1) / np.log(v2 / v1):.2f}")
-    total, lines = 0.0, []
-    for band in np.unique(bands):
-        n = int(np.sum(bands == band))
-        v = base.band_size(band)[0]
-        if v in measured:
-            t, e = measured[v]
-            how = "measured"
-        else:
-            t = t2 * (v / v2) ** 2
-            e = e2 * (4 ** band * len(base.faces)) / f2       # the integral: per triangle
-            how = f"EXTRAPOLATED as V^2 from {v2} vertices"
-        total += n * (t + e)
-        lines.append(f"  band {band}: {v} vertices, up to {base.band_top_hz(band):.0f} Hz, "
-                     f"{n} frequencies x {t + e:.1f} s = {n * (t + e) / 60:.1f} min, dense "
-                     f"memory {bytes_needed(v) / 1e9:.2f} GB ({how})")
-    print("full set: 12 microphones, 2522 directions, 512 FIR design frequencies "
-          "(15.6 Hz .. 8 kHz), one process:")
-    print("\n".join(lines))
-    print(f"  total {total / 60:.0f} min in one process, {total / 120:.0f} min on 2 "
-          f"processes (if the two cores were free); target 30 min")
-    print(f"peak memory measured (maximum RSS of this process): {peak / 1e9:.2f} GB; "
-          f"load average during the run {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    return 0
+    solves = head.grid_freqs(f)
+    bands = np.array([head.band_of(x) for x in solves])
+    direct_bands = np.array([head.band_of(x) for x in f])
+    print(f"full set: {head.describe()}")
+    print(f"  12 microphones, {grid.n} directions, {f.size} FIR design frequencies "
+          f"(15.6 Hz .. 8 kHz) from {solves.size} solves ({head.describe().split(', ')[-1]})")
+    per_band = {}
+    for band in np.unique(np.concatenate([bands, direct_bands])):
+        x = float(solves[bands == band][0]) if np.any(bands == band) else float(
+            f[direct_bands == band][0])
+        t0 = time.perf_counter()
+        head.transfer([x], grid)                       # one solve and its integral
+        per_band[band] = time.perf_counter() - t0
+        v = head.band_size(band)[0]
+        print(f"  band {band}: {v} vertices, up to {head.band_top_hz(band):.0f} Hz: "
+              f"{per_band[band]:.1f} s per frequency (solve and integral, measured), "
+              f"{int(np.sum(bands == band))} solves on the grid, "
+              f"{int(np.sum(direct_bands == band))} FIR bins, dense memory "
+              f"{bytes_needed(v) / 1e9:.2f} GB")
+    estimate = sum(per_band[b] * np.sum(bands == b) for b in per_band)
+    direct = sum(per_band[b] * np.sum(direct_bands == b) for b in per_band)
+    print(f"  estimated from those: {estimate / 60:.1f} min with the grid; solving every "
+          f"FIR bin instead: {direct / 60:.1f} min (ratio {direct / estimate:.1f})")
+    if run_all:
+        t0 = time.perf_counter()
+        h = head.transfer(f, grid)
+        took = time.perf_counter() - t0
+        print(f"  MEASURED end to end: {took / 60:.1f} min for H {h.shape}, one process")
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    print(f"  peak memory (maximum RSS of this process): {rss / 1e9:.2f} GB; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; target 30 min, 4 GB")
 
 
 if __name__ == "__main__":

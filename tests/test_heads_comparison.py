@@ -58,6 +58,7 @@ def _figs(g2_90):
     s = sc.groupby(["theta_int_deg", "target_azimuth_deg"], sort=False).mean().reset_index()
     out = dict(gains(s), di2d_above11_pct=92.0, di2d_min_db=9.7, di2d_max_db=11.6,
                di1d_below0_pct=100.0, di1d_min_db=-21.7, di1d_min_hz=1922.0,
+               di1d_at400_db=-1.1,
                margin_2d_1d_min_db=float((s.rlsfi_2d_db - s.rlsfi_1d_db).min()), head="h",
                intervals=gain_intervals(sc))
     out["claim_0"] = ("a claim", True)
@@ -82,7 +83,8 @@ def test_gain_intervals_are_t_intervals_over_the_repetitions():
 
 def test_table_and_markdown_come_from_the_figures():
     p = paper_figures()
-    figs = {"ears": _figs(p["g2d_90"] + STUDY_GAIN_TOLERANCE_DB / 2), "nao_like": _figs(4.0)}
+    figs = {"ears": _figs(p["g2d_90"] + STUDY_GAIN_TOLERANCE_DB / 2),
+            "old_layout": _figs(4.0)}
     tab = comparison_table(figs).set_index("key")
     assert tab.loc["g2d_90", "ears"] == pytest.approx(p["g2d_90"] + 0.25)
     assert tab.loc["d1d", "study"] == pytest.approx(p["d1d"])
@@ -92,7 +94,12 @@ def test_table_and_markdown_come_from_the_figures():
     h = figs["ears"]["intervals"]["g2d_90"].half_width
     assert f"| yes (+7.64 ± {h:.2f} dB) | **no** (+4.00 ± {h:.2f} dB) |" in row
     assert "| a claim | yes | yes |" in md and "--quick" in md
-    assert set(HEAD_SCENARIOS) == {"ears", "nao_like"}
+    assert set(HEAD_SCENARIOS) == {"ears", "old_layout", "mesh_nao_like", "mesh_head_torso"}
+    # the gap closed: (4.00 - 7.64) / (7.39 - 7.64) of the reference's gap
+    assert tab.loc["gap_closed_pct", "old_layout"] == pytest.approx(
+        100 * (4.0 - (p["g2d_90"] + 0.25)) / (p["g2d_90"] - (p["g2d_90"] + 0.25)))
+    assert tab.loc["gap_closed_pct", "ears"] == 0.0
+    assert tab.loc["di1d_at400_db", "study"] == 8.0
     # every fwSegSNR figure of the table carries its interval, the DI figures none
     rows = {line.split(" | ")[0][2:]: line for line in md.splitlines() if line.startswith("| ")}
     for q, k in zip(tab.quantity, tab.index):
@@ -106,15 +113,15 @@ def test_table_and_markdown_come_from_the_figures():
 
 
 def test_compared_scenarios_differ_only_in_the_head():
-    """The two runs are the same study (repetitions included, so that both heads'
-    figures carry intervals) but for the head section and the name."""
+    """The runs are the same study (repetitions included, so that every head's figures
+    carry intervals) but for the head section and the name."""
     import yaml
 
-    a, b = (yaml.safe_load(p.read_text()) for p in HEAD_SCENARIOS.values())
-    for d in (a, b):
+    first, *rest = (yaml.safe_load(p.read_text()) for p in HEAD_SCENARIOS.values())
+    for d in (first, *rest):
         d.pop("name"), d.pop("head")
-    assert a == b
-    assert a["study"]["repetitions"] == 3
+    assert all(d == first for d in rest)
+    assert first["study"]["repetitions"] == 3
 
 
 def test_cli_bad_workers_is_one_line(capsys, tmp_path):

@@ -141,14 +141,14 @@ def cache(tmp_path_factory):
 @pytest.fixture(scope="module")
 def coarse(cache):
     pytest.importorskip("bempp_cl")
-    return MeshHead(sphere_mesh(2), mics(), cache=cache)
+    return MeshHead(sphere_mesh(2), mics(), cache=cache, freq_grid_hz=None)   # direct
 
 
 @pytest.mark.slow
 def test_sphere_series_and_refinement(coarse, cache):
     """320 and 1280 faces against the series: measured -49 / -58 dB at 300 Hz and
     -39 / -49 dB at 1000 Hz (plane waves, 100 directions); refinement gains >= 6 dB."""
-    fine = MeshHead(sphere_mesh(3), mics(), cache=cache)
+    fine = MeshHead(sphere_mesh(3), mics(), cache=cache, freq_grid_hz=None)
     ref = RigidSphereHead(RADIUS, MIC_DIRS)
     dirs = fibonacci_grid(100)
     f = [300.0, 1000.0]
@@ -275,7 +275,7 @@ def test_surface_integral_equals_bempp_potentials(coarse):
 @pytest.mark.slow
 def test_cache_resumes_without_solving(coarse, cache):
     coarse.transfer([300.0], fibonacci_grid(4))
-    again = MeshHead(sphere_mesh(2), mics(), cache=cache)
+    again = MeshHead(sphere_mesh(2), mics(), cache=cache, freq_grid_hz=None)
     assert again.solve([300.0]) == 0                         # found, not solved
 
 
@@ -308,10 +308,46 @@ def test_executor_spreads_frequencies_through_the_cache(tmp_path, monkeypatch):
     seen = []
     with Executor(workers=2) as ex:
         head = MeshHead(sphere_mesh(), mics(), cache=Cache(tmp_path), executor=ex,
-                        progress=lambda done, total: seen.append((done, total)))
+                        progress=lambda done, total: seen.append((done, total)),
+                        freq_grid_hz=None)
         assert head.solve([100.0, 200.0, 300.0, 0.0]) == 3
     assert seen[0] == (0, 3) and seen[-1] == (3, 3)
-    plain = MeshHead(sphere_mesh(), mics(), cache=Cache(tmp_path))
+    plain = MeshHead(sphere_mesh(), mics(), cache=Cache(tmp_path), freq_grid_hz=None)
     assert plain.solve([100.0, 200.0, 300.0]) == 0          # the workers' entries
     for f_hz in (100.0, 300.0):
         assert np.all(plain.densities(f_hz)[1] == f_hz)
+
+
+@pytest.mark.slow
+def test_interpolated_between_solves_against_direct(coarse, cache):
+    """The default grid (:data:`sim.head.mesh.DEFAULT_FREQ_GRID_HZ`) between its
+    solves against direct solves there: the 320-triangle sphere, plane waves and a
+    source at 1.1 m, 100 directions."""
+    from sim.head.mesh import DEFAULT_FREQ_GRID_HZ
+
+    interp = MeshHead(sphere_mesh(2), mics(), cache=cache)
+    assert interp.freq_grid_hz == DEFAULT_FREQ_GRID_HZ
+    dirs = fibonacci_grid(100)
+    f = [62.5, 437.5, 1375.0]
+    for r in (None, 1.1):
+        e = [error_db(h, x) for h, x in zip(interp.transfer(f, dirs, r),
+                                             coarse.transfer(f, dirs, r))]
+        assert max(e) < -50, (r, e)
+    on = interp.transfer([500.0], dirs)                       # a grid point: the solve
+    assert np.allclose(on, coarse.transfer([500.0], dirs), rtol=1e-12, atol=0)
+
+
+@pytest.mark.slow
+def test_tabulated_mesh_head_reads_back_its_bins(cache):
+    """The BEM head tabulated (sim.head.tabulated) on a 30 deg grid at fs 2 kHz: the
+    table equals the head at its directions and bins."""
+    from sim.geometry import sphere_grid
+    from sim.head.tabulated import TabulatedHead
+
+    head = MeshHead(sphere_mesh(1), mics(), source_distance=1.1, cache=cache)
+    grid = sphere_grid(30)
+    table = TabulatedHead(head, fs=2000, n_taps=32, directions=grid, cache=cache)
+    f = np.fft.rfftfreq(32, 1 / 2000)[:-1]
+    want = head.transfer(f, grid)
+    assert np.max(np.abs(table.transfer(f, grid) - want)) < 1e-9 * np.max(np.abs(want))
+    assert "BEM mesh head" in table.describe() and "tabulated" in table.describe()

@@ -2,7 +2,9 @@
 functions by the BEM, written as a SOFA file that ``head: {model: sofa}`` reads back.
 
 The file's sampling rate is ``2 * fmax`` (so its bins reach exactly ``fmax``), its
-impulse responses ``--taps`` long (``fs / taps`` Hz between the solved frequencies), on
+impulse responses ``--taps`` long (``fs / taps`` Hz between their bins; the BEM solves
+on :class:`~sim.head.mesh.MeshHead`'s frequency grid and interpolates between,
+:mod:`sim.head.freq_interp`, unless ``--solve-every-bin``), on
 the direction grid :func:`sim.geometry.sphere_grid` of ``--step-deg``. Every frequency's
 surface solution goes to the cache (``$HEADROOM_CACHE``) as it is solved, so a run
 that is interrupted (exit 130) or fails resumes where it stopped. ``--workers N``
@@ -32,8 +34,12 @@ def _parser() -> Parser:
     ap.add_argument("--step-deg", type=float, default=10.0,
                     help="direction grid step, degrees, dividing 180 (default 10)")
     ap.add_argument("--taps", type=int, default=128,
-                    help="impulse response length; taps / 2 frequencies are solved "
-                         "(default 128: 62.5 Hz apart at fmax 8000)")
+                    help="impulse response length (default 128: bins 62.5 Hz apart at "
+                         "fmax 8000)")
+    ap.add_argument("--solve-every-bin", action="store_true",
+                    help="solve at every bin instead of MeshHead's frequency grid with "
+                         "interpolation between (sim.head.freq_interp; its error is "
+                         "measured in reports/head/bem_interpolation.csv)")
     ap.add_argument("--distance", type=float, default=None,
                     help="source distance from the head centre, m (default: plane waves)")
     ap.add_argument("--workers", type=int, default=1,
@@ -77,14 +83,16 @@ def bem_main(argv=None) -> int:
         raise ValueError(f"--mics {str(exc).splitlines()[0]}") from None
     fs = 2.0 * args.fmax
     try:
-        head = MeshHead(args.mesh, positions, source_distance=args.distance)
+        grid = {"freq_grid_hz": None} if args.solve_every_bin else {}
+        head = MeshHead(args.mesh, positions, source_distance=args.distance, **grid)
         head.check_fmax(args.fmax, "--fmax")
     except ValueError as exc:
         raise ValueError(str(exc).splitlines()[0]) from None
     print(f"head: {head.describe()}")
     print(head.mics.report())
     freqs = np.fft.rfftfreq(args.taps, 1.0 / fs)
-    bar = _bar(len(freqs[freqs > 0]), not args.no_progress)
+    n_grid = len(head.grid_freqs(freqs))
+    bar = _bar(n_grid, not args.no_progress)
     object.__setattr__(head, "progress", bar)
     executor = None
     if args.workers > 1 or args.scheduler:
@@ -104,7 +112,7 @@ def bem_main(argv=None) -> int:
     path = write_sofa(head, args.out, directions, fs=fs, n_taps=args.taps,
                       comment=None, title=f"headroom BEM head {head.name}")
     print(f"bempp-cl backend: {backend()}")
-    print(f"solved {solved} of {len(freqs[freqs > 0])} frequencies (the rest from the "
+    print(f"solved {solved} of {n_grid} frequencies (the rest from the "
           f"cache); wrote {path}: {directions.n} directions, {head.n_mics} microphones, "
           f"{args.taps} taps at {fs:g} Hz")
     return 0

@@ -11,6 +11,7 @@ from sim.head.measured import measured_head
 from sim.head.mesh import MeshHead
 from sim.head.sofa import SofaHead, write_sofa
 from sim.head.sphere import RigidSphereHead
+from sim.head.tabulated import TabulatedHead
 
 __all__ = [
     "HeadModel",
@@ -24,5 +25,6 @@ __all__ = [
     "default_head",
     "SofaHead",
     "MeshHead",
+    "TabulatedHead",
     "write_sofa",
 ]

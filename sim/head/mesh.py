@@ -36,6 +36,7 @@ from sim.checks import check_freqs
 from sim.geometry import SPEED_OF_SOUND, Directions
 from sim.head.base import check_distance
 from sim.head.bem_solve import FORMULATION, bytes_needed, field_from_densities, solve_densities
+from sim.head.freq_interp import grid_nodes, interpolate, stencil
 from sim.head.mesh_geometry import (
     MAX_MIC_DISPLACEMENT_M,
     check_mesh,
@@ -45,7 +46,8 @@ from sim.head.mesh_geometry import (
     project_mics,
 )
 
-__all__ = ["ELEMENTS_PER_WAVELENGTH", "DEFAULT_MAX_MEMORY", "MeshHead"]
+__all__ = ["ELEMENTS_PER_WAVELENGTH", "DEFAULT_MAX_MEMORY", "DEFAULT_FREQ_GRID_HZ",
+           "DEFAULT_INTERP_ORDER", "MeshHead"]
 
 #: Elements per wavelength at the top of every band (the usual BEM rule, on the
 #: longest edge).
@@ -53,6 +55,15 @@ ELEMENTS_PER_WAVELENGTH = 6.0
 #: Memory one solve may take, bytes (the issue's bound: 4 GB);
 #: ``HEADROOM_BEM_MEMORY`` (bytes, or with K/M/G) overrides it.
 DEFAULT_MAX_MEMORY = 4 * 1024 ** 3
+#: The solved frequencies (:func:`sim.head.freq_interp.grid_nodes`): every 125 Hz up to
+#: 1 kHz, every 250 Hz above; and the Lagrange stencil between them. Measured by
+#: ``tools/bem_interpolation.py`` (``reports/head/bem_interpolation.csv``, error energy
+#: against direct solves between the nodes, 200 directions, 12 EARS microphones): on the
+#: 1280-triangle sphere, 6 points every 250 Hz give -65 dB for plane waves (4 points
+#: -56 dB); every 125 Hz -98 dB; a source at 1.1 m needs the 125 Hz step at the low end,
+#: where its near field varies (-68 dB; 250 Hz there: -27 dB).
+DEFAULT_FREQ_GRID_HZ = (125.0, 1000.0, 250.0)
+DEFAULT_INTERP_ORDER = 6
 #: Cache kind of a band's surface solution at one frequency.
 CACHE_KIND = "bem_surface"
 
@@ -97,6 +108,13 @@ class MeshHead:
         ``progress(done, total)`` after each solved frequency.
     name : str
         For :meth:`describe` (default: the file name).
+    freq_grid_hz : (float, float, float) or None
+        ``(step, change, coarse_step)``: solve every ``step`` Hz up to ``change`` and
+        every ``coarse_step`` Hz above, and interpolate between
+        (:mod:`sim.head.freq_interp`; default :data:`DEFAULT_FREQ_GRID_HZ`); ``None``:
+        solve at every requested frequency.
+    interp_order : int
+        Points of the interpolation stencil (even; default :data:`DEFAULT_INTERP_ORDER`).
 
     Attributes
     ----------
@@ -118,8 +136,27 @@ class MeshHead:
     progress: object = field(default=None, repr=False)
     name: str = ""
     max_mic_displacement_m: float = field(default=MAX_MIC_DISPLACEMENT_M, repr=False)
+    freq_grid_hz: tuple | None = DEFAULT_FREQ_GRID_HZ
+    interp_order: int = DEFAULT_INTERP_ORDER
 
     def __post_init__(self):
+        if self.freq_grid_hz is not None:
+            try:
+                step, change, coarse = (float(x) for x in self.freq_grid_hz)
+            except (TypeError, ValueError):
+                raise ValueError(f"freq_grid_hz must be (step, change, coarse_step) in Hz "
+                                 f"or None, got {self.freq_grid_hz!r}") from None
+            ok = all(math.isfinite(x) and 1.0 <= x <= 2000.0 for x in (step, coarse)) \
+                and math.isfinite(change) and 0 < change <= 24000 \
+                and abs(change / step - round(change / step)) < 1e-9
+            if not ok:
+                raise ValueError(f"freq_grid_hz {self.freq_grid_hz!r}: steps must lie in "
+                                 "[1, 2000] Hz and change (<= 24 kHz) be a multiple of step")
+            object.__setattr__(self, "freq_grid_hz", (step, change, coarse))
+        if int(self.interp_order) != self.interp_order or self.interp_order < 2 \
+                or self.interp_order % 2 or self.interp_order > 12:
+            raise ValueError(f"interp_order must be an even integer in [2, 12], got "
+                             f"{self.interp_order!r}")
         what = (f"mesh {self.mesh}" if isinstance(self.mesh, (str, Path)) else "mesh")
         m = check_mesh(load_mesh(self.mesh, "mesh"), what)
         object.__setattr__(self, "vertices", np.asarray(m.vertices, float))
@@ -159,10 +196,14 @@ class MeshHead:
         """One line for reports: mesh, size, microphones and displacement, distance."""
         src = ("plane waves" if self.source_distance is None
                else f"designed for a source at {self.source_distance:g} m")
+        g = self.freq_grid_hz
+        grid = ("solved at every frequency" if g is None else
+                f"solved every {g[0]:g} Hz to {g[1]:g} Hz and every {g[2]:g} Hz above, "
+                f"{self.interp_order}-point interpolation between")
         return (f"BEM mesh head ({self.name}, {len(self.faces)} triangles, longest edge "
                 f"{1e3 * self.edge_m:.1f} mm, bounding radius {1e3 * self.radius:.1f} mm), "
                 f"{self.n_mics} microphones projected onto it (at most "
-                f"{1e3 * self.mics.displacement_m.max():.2f} mm), {src}")
+                f"{1e3 * self.mics.displacement_m.max():.2f} mm), {src}, {grid}")
 
     def content_fingerprint(self) -> str:
         """SHA-256 of what the transfer depends on (for :func:`sim.cache.head_fingerprint`,
@@ -171,7 +212,9 @@ class MeshHead:
 
         return key_of("mesh_head", {"mesh": self._digest, "mics": self.mic_positions_m,
                                     "c": self.c, "source_distance": self.source_distance,
-                                    "formulation": FORMULATION})
+                                    "formulation": FORMULATION,
+                                    "freq_grid_hz": self.freq_grid_hz,
+                                    "interp_order": self.interp_order})
 
     # -- bands --------------------------------------------------------------------
     def band_of(self, freq_hz: float) -> int:
@@ -275,11 +318,30 @@ class MeshHead:
         key = key_of(CACHE_KIND, self._key(self.band_of(freq_hz), freq_hz))
         return cache.path_for(CACHE_KIND, key).is_file()
 
+    def grid_freqs(self, freqs_hz) -> np.ndarray:
+        """The solved frequencies that :meth:`transfer` at ``freqs_hz`` needs, Hz
+        (positive, sorted): the grid points of every stencil (both the plane-wave and
+        the point-source one), or ``freqs_hz`` itself without a grid."""
+        f = check_freqs(freqs_hz)
+        if self.freq_grid_hz is None:
+            return np.unique(f[f > 0])
+        nodes = self._nodes(f)
+        ks = []
+        for lim in (True, False):
+            index, weight = stencil(f, nodes, self.interp_order, lim)
+            ks.append(np.abs(index[weight != 0]))      # on a node: itself only
+        k = np.unique(np.concatenate(ks))
+        return nodes[k[k > 0] - 1]
+
+    def _nodes(self, f) -> np.ndarray:
+        return grid_nodes(float(np.max(f)) if np.size(f) else 0.0, self.freq_grid_hz,
+                          self.interp_order)
+
     def solve(self, freqs_hz) -> int:
-        """Solve (or find in the cache) every positive frequency; returns how many were
-        solved. Uses :attr:`executor` where given, and reports :attr:`progress`."""
-        f = np.unique(check_freqs(freqs_hz))
-        f = f[f > 0]
+        """Solve (or find in the cache) what :meth:`transfer` at ``freqs_hz`` needs
+        (:meth:`grid_freqs`); returns how many were solved. Uses :attr:`executor` where
+        given, and reports :attr:`progress`."""
+        f = self.grid_freqs(freqs_hz)
         if f.size:
             self.check_fmax(float(f.max()))
         cache = self._cache()
@@ -316,7 +378,10 @@ class MeshHead:
         Parameters
         ----------
         freqs_hz : array_like, shape (F,)
-            Frequencies in Hz, >= 0 (0 gives the exact static limit, 1).
+            Frequencies in Hz, >= 0. With :attr:`freq_grid_hz` (the default) each is
+            interpolated between the solved nodes around it (exact on them); 0
+            gives the static limit of plane waves, exactly 1 (for a point source,
+            whose static field is not uniform, the grid's extrapolation to 0).
         directions : Directions
             M directions of arrival (from the head centre towards the source).
         distance : float or array_like of shape (M,), optional
@@ -342,14 +407,23 @@ class MeshHead:
                                      directions.n, minimum=self.radius)
             r = np.where(plane, np.inf, checked)
         self.solve(f)
+        if self.freq_grid_hz is not None:
+            plane = r is None or bool(np.all(np.isinf(r)))
+            return interpolate(f, self._nodes(f), self.interp_order,
+                               lambda fk: self._field(fk, directions, r),
+                               (directions.n, self.n_mics), static_limit=plane)
         out = np.ones((f.size, directions.n, self.n_mics), dtype=complex)
         for i, x in enumerate(f):
             if x <= 0:
                 continue                        # static limit: uniform pressure, exactly 1
-            band, z = self.densities(float(x))
-            v, fc = self.band_mesh(band)
-            out[i] = field_from_densities(v, fc, z, float(x), self.c, directions.vectors, r)
+            out[i] = self._field(float(x), directions, r)
         return out
+
+    def _field(self, freq_hz: float, directions: Directions, r) -> np.ndarray:
+        """The transfer (M, N) at one solved frequency (> 0), by the surface integral."""
+        band, z = self.densities(float(freq_hz))
+        v, fc = self.band_mesh(band)
+        return field_from_densities(v, fc, z, float(freq_hz), self.c, directions.vectors, r)
 
 
 def _solve_item(head: MeshHead, freq_hz: float) -> None:

@@ -14,7 +14,7 @@ from sim.geometry import Directions
 from sim.head.base import check_distance
 from sim.head.sofa_format import DELAY_ATTRIBUTE, SOURCE_MODEL_ATTRIBUTE, _ours_to_sofa
 
-__all__ = ["write_sofa"]
+__all__ = ["write_sofa", "impulse_responses"]
 
 
 def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: int = 256,
@@ -47,7 +47,7 @@ def write_sofa(head, path, directions: Directions, fs: float = 16000, n_taps: in
                                           path)
     pos = np.atleast_2d(np.asarray(head.mic_positions_m, dtype=float))
     n_mics = pos.shape[0]
-    ir = _impulse_responses(head, directions, fs, n_taps, d, distance, n_mics)
+    ir = impulse_responses(head, directions, fs, n_taps, d, distance, n_mics)
     r, plane = _source_radius(head, distance, directions.n)
     az, el = directions.to_sofa()
 
@@ -93,7 +93,7 @@ def _checked_inputs(head, directions, fs, n_taps, delay_samples, path):
     return fs, n_taps, d, path
 
 
-def _impulse_responses(head, directions, fs, n_taps, d, distance, n_mics):
+def impulse_responses(head, directions, fs, n_taps, d, distance, n_mics):
     """The head's transfers with a ``d``-sample modelling delay, as impulse responses.
 
     Returns an ndarray of shape (M directions, N mics, n_taps).

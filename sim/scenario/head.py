@@ -52,6 +52,10 @@ class HeadConfig(Section):
     sofa_path: str | None = None
     # model mesh: a mesh file, or a shipped mesh's name (sim.head.factory.SHIPPED_MESHES)
     mesh_path: str | None = None
+    # model mesh: the BEM head tabulated once on sphere_grid(step) and read back like a
+    # measured head (sim.head.tabulated); null: the surface integral for every
+    # direction and distance (hours for a study)
+    mesh_table_step_deg: float | None = Field(5.0, gt=0, le=90)
     sofa_interpolation: Literal["nearest", "spherical_harmonics"] = "nearest"
     radius_m: float = Field(DEFAULT_HEAD_RADIUS_M, gt=0)
     # The study designed its beamformers from HRTFs measured at 1.1 m; the room
@@ -123,6 +127,13 @@ class HeadConfig(Section):
         if self.model != "mesh" and self.mesh_path is not None:
             problems.append((("mesh_path",), f"only used with model 'mesh' (model is "
                              f"{self.model!r})"))
+        if self.model != "mesh" and "mesh_table_step_deg" in self.model_fields_set:
+            problems.append((("mesh_table_step_deg",), f"only used with model 'mesh' "
+                             f"(model is {self.model!r})"))
+        step = self.mesh_table_step_deg
+        if step is not None and abs(180.0 / step - round(180.0 / step)) > 1e-9:
+            problems.append((("mesh_table_step_deg",), f"must divide 180 into whole steps "
+                             f"(e.g. 5, 10, 15; got {step:g})"))
         if self.model == "mesh":
             problems += self._mesh_problems()
         elif self.model == "sofa":

@@ -63,7 +63,10 @@ def build_head(cfg, fs: int | None = None):
     HeadModel
         ``RigidSphereHead`` (model ``sphere``), ``FreeFieldArray`` (``freefield``: the
         same microphone positions without the head) or ``SofaHead``, made by
-        :func:`sim.head.factory.make_head` from :meth:`HeadConfig.head_options`. The
+        :func:`sim.head.factory.make_head` from :meth:`HeadConfig.head_options`; model
+        ``mesh``: the BEM head, tabulated on ``sphere_grid(mesh_table_step_deg)``
+        (:class:`sim.head.tabulated.TabulatedHead`: its first build solves the BEM,
+        later ones read the cache) unless that is null. The
         sphere and free-field models give their transfer functions for a point source
         at ``design_distance_m`` (plane waves if null) unless a caller asks for
         another distance, as the room simulation does for every arrival.
@@ -73,7 +76,13 @@ def build_head(cfg, fs: int | None = None):
         cfg = cfg.head
     if not isinstance(cfg, HeadConfig):
         raise TypeError(f"build_head needs a Scenario or HeadConfig, got {type(cfg).__name__}")
-    head = make_head(**cfg.head_options(), fs=16000 if fs is None else fs)
+    fs = 16000 if fs is None else fs
+    head = make_head(**cfg.head_options(), fs=fs)
+    if cfg.model == "mesh" and cfg.mesh_table_step_deg is not None:
+        from sim.geometry import sphere_grid
+        from sim.head.tabulated import TabulatedHead
+
+        head = TabulatedHead(head, fs=fs, directions=sphere_grid(cfg.mesh_table_step_deg))
     if cfg.n_mics is not None and head.n_mics != cfg.n_mics:
         raise ValueError(f"head.n_mics: is {cfg.n_mics} but the {cfg.model} head has "
                          f"{head.n_mics} microphones")

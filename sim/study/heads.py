@@ -1,12 +1,18 @@
-"""Old head, new head and the study side by side: ``python -m sim.study.heads``.
+"""The study's array on heads of several shapes, beside the study: ``python -m sim.study.heads``.
 
-Runs the two-speaker study on the study's array (``scenarios/two_speaker.yaml``, layout
-``ears``, the default) and on the old invented head (``scenarios/two_speaker_nao_like.yaml``,
-layout ``nao_like``), and writes ``head_comparison.md`` and ``head_comparison.csv``: per
-head the DI figures of both RLSFI designs, the 1-D and 2-D gains (output minus input
-fwSegSNR, mean over the target azimuths) with the interferer at head height and raised,
-and whether each of the study's claims reproduces; the study's values beside them
-(:data:`sim.evaluate.tables.PAPER`). Every number and verdict is computed from the runs.
+Runs the two-speaker study with the heads of :data:`HEAD_SCENARIOS` (``--heads`` picks
+some): the study's EARS array on its fitted rigid sphere (``scenarios/two_speaker.yaml``,
+the default), the old invented layout on an 87.5 mm sphere
+(``scenarios/two_speaker_nao_like.yaml``), and the EARS microphones on two BEM heads
+(``scenarios/two_speaker_mesh_nao_like.yaml``, ``..._mesh_head_torso.yaml``:
+:class:`sim.head.mesh.MeshHead`, tabulated). It writes ``head_comparison.md`` and
+``head_comparison.csv``: per head the DI figures of both RLSFI designs (the 1-D DI near
+400 Hz, where the study has its 1-D maximum, among them), the 1-D and 2-D gains (output
+minus input fwSegSNR, mean over the target azimuths) with the interferer at head height
+and raised, the share of the gap between the sphere's 2-D gain and the study's that
+each head closes, and whether each of the study's claims reproduces; the study's values
+beside them (:data:`sim.evaluate.tables.PAPER`). Every number and verdict is computed
+from the runs.
 
 Every fwSegSNR figure carries its 95 % interval: the t interval over the study's
 repetitions (each repetition's mean over its scenes is one independent value, as in
@@ -47,7 +53,13 @@ __all__ = ["HEAD_SCENARIOS", "STUDY_GAIN_TOLERANCE_DB", "gains", "gain_intervals
 ROOT = Path(__file__).resolve().parents[2]
 #: The compared heads: name -> scenario (identical but for the head section).
 HEAD_SCENARIOS = {"ears": ROOT / "scenarios" / "two_speaker.yaml",
-                  "nao_like": ROOT / "scenarios" / "two_speaker_nao_like.yaml"}
+                  "old_layout": ROOT / "scenarios" / "two_speaker_nao_like.yaml",
+                  "mesh_nao_like": ROOT / "scenarios" / "two_speaker_mesh_nao_like.yaml",
+                  "mesh_head_torso": ROOT / "scenarios" / "two_speaker_mesh_head_torso.yaml"}
+#: The head whose 2-D gain the "gap closed" figure starts from.
+REFERENCE_HEAD = "ears"
+#: The frequency of the study's 1-D DI maximum (about 8 dB), Hz.
+DI_1D_PEAK_HZ = 400.0
 #: A mean gain (or its change) "reproduces the study's level" within this margin, dB.
 STUDY_GAIN_TOLERANCE_DB = 0.5
 #: The interferer elevations of the study (theta, deg): at head height and raised.
@@ -114,6 +126,7 @@ def head_figures(result) -> dict:
                di2d_min_db=float(d2.min()), di2d_max_db=float(d2.max()),
                di1d_below0_pct=100 * float(np.mean(d1[mid] < 0)),
                di1d_min_db=float(d1.min()), di1d_min_hz=float(f[np.argmin(d1)]),
+               di1d_at400_db=float(d1[np.argmin(np.abs(f - DI_1D_PEAK_HZ))]),
                margin_2d_1d_min_db=float((s.rlsfi_2d_db - s.rlsfi_1d_db).min()))
     out["intervals"] = gain_intervals(result.scenes)
     for i, c in enumerate(claims(s, design, scenes=result.scenes)):
@@ -151,6 +164,7 @@ def comparison_table(figs: dict[str, dict]) -> pd.DataFrame:
             ("1-D DI < 0 dB, % of 400..3400 Hz", "di1d_below0_pct", np.nan),
             ("1-D DI minimum, dB", "di1d_min_db", -13.0),
             ("1-D DI minimum at, Hz", "di1d_min_hz", 2300.0),
+            ("1-D DI at 400 Hz, dB", "di1d_at400_db", 8.0),
             ("1-D gain, theta_int 90, dB", "g1d_90", p["g1d_90"]),
             ("1-D gain, theta_int 73.3, dB", "g1d_73", p["g1d_73"]),
             ("1-D gain change (shrink), dB", "d1d", p["d1d"]),
@@ -158,6 +172,12 @@ def comparison_table(figs: dict[str, dict]) -> pd.DataFrame:
             ("2-D gain, theta_int 73.3, dB", "g2d_73", p["g2d_73"]),
             ("2-D gain change, dB", "d2d", p["d2d"]),
             ("smallest 2-D minus 1-D margin, dB", "margin_2d_1d_min_db", np.nan)]
+    if REFERENCE_HEAD in figs:
+        ref0 = figs[REFERENCE_HEAD]["g2d_90"]
+        for f in figs.values():
+            f["gap_closed_pct"] = 100 * (f["g2d_90"] - ref0) / (p["g2d_90"] - ref0)
+        rows.append((f"share of the {REFERENCE_HEAD} sphere's 2-D gap to the study closed "
+                     "(theta_int 90), %", "gap_closed_pct", 100.0))
     return pd.DataFrame([{"quantity": q, "key": k, **{h: f[k] for h, f in figs.items()},
                           **{f"{h}_ci95_{s}": b for h, f in figs.items()
                              for s, b in zip(("low", "high"), _bounds(f, k))},
@@ -201,8 +221,8 @@ def comparison_markdown(figs: dict[str, dict], quick: bool) -> str:
     names = list(figs)
     tab = comparison_table(figs)
     reps = {iv.n for f in figs.values() for iv in f.get("intervals", {}).values()}
-    lines = ["# The study's array against the old head, beside the study", "",
-             f"Two runs of the two-speaker study ({'quick, ' if quick else ''}"
+    lines = ["# The study's array on heads of several shapes, beside the study", "",
+             f"{len(names)} runs of the two-speaker study ({'quick, ' if quick else ''}"
              f"`python -m sim.study.heads{' --quick' if quick else ''}`), identical but for "
              "the head:", ""]
     lines += [f"* `{h}` (`{HEAD_SCENARIOS[h].relative_to(ROOT)}`): {figs[h]['head']}"
@@ -215,7 +235,9 @@ def comparison_markdown(figs: dict[str, dict], quick: bool) -> str:
               "repetition's mean over its scenes one independent value; the changes paired "
               "per repetition; the smallest margin: the interval of that row). The DI "
               "figures come from the designs alone, which no seed enters: they have no "
-              "interval. The study gives no intervals.", "",
+              "interval; nor does the share of the gap closed, a ratio of two runs' means "
+              "(its numerator's interval is the 2-D gain's). The study gives no intervals.",
+              "",
               "| quantity | " + " | ".join(f"`{h}`" for h in names) + " | the study |",
               "| --- | " + " | ".join("---:" for _ in names) + " | ---: |"]
     for _, r in tab.iterrows():
@@ -258,6 +280,8 @@ def _parser():
                    help="cache bound, e.g. 2G (default: $HEADROOM_CACHE_SIZE or 2G)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes "
                    "(default: min(2, CPUs))")
+    p.add_argument("--heads", nargs="+", default=None, metavar="HEAD",
+                   help=f"the heads to run (default all: {', '.join(HEAD_SCENARIOS)})")
     return p
 
 
@@ -270,7 +294,13 @@ def _main(argv=None) -> int:
     writable_dir(out, "--out")
     cache = Cache(args.cache, max_bytes=size)
     t0 = time.perf_counter()
-    compare_heads(out, quick=args.quick, cache=cache, workers=args.workers)
+    heads = args.heads or list(HEAD_SCENARIOS)
+    unknown = [h for h in heads if h not in HEAD_SCENARIOS]
+    if unknown:
+        raise ValueError(f"--heads: unknown {', '.join(unknown)} (known: "
+                         f"{', '.join(HEAD_SCENARIOS)})")
+    compare_heads(out, quick=args.quick, cache=cache, workers=args.workers,
+                  scenarios={h: HEAD_SCENARIOS[h] for h in heads})
     print(f"wrote {out / 'head_comparison.md'} and {out / 'head_comparison.csv'} "
           f"({time.perf_counter() - t0:.0f} s)")
     return 0
