@@ -25,6 +25,8 @@ def scenario_fingerprint(scenario, extra=None) -> str:
     ``extra`` (what else the stored rows depend on, e.g. a sweep's settings)."""
     d = scenario.model_dump(mode="json")
     (d.get("montecarlo") or {}).pop("trials", None)
+    if d.get("scene_generator") is None:     # the default: stores written before the
+        d.pop("scene_generator", None)      # field existed stay resumable
     doc = {"store": STORE_VERSION, "scenario": d}
     if extra is not None:
         doc["extra"] = extra

@@ -20,7 +20,10 @@ Modules: :mod:`~sim.scenario.errors` (one line per problem), :mod:`~sim.scenario
 (limits, shared field checks), :mod:`~sim.scenario.sections` (room, head, sources,
 speech), :mod:`~sim.scenario.study` (study grid, beamformer methods),
 :mod:`~sim.scenario.montecarlo` (distributions), :mod:`~sim.scenario.checks` (geometry
-across sections), :mod:`~sim.scenario.scenes` (scene expansion),
+across sections), :mod:`~sim.scenario.generators` (the scene generators by name),
+:mod:`~sim.scenario.scenes` (scene expansion, the ``grid`` and ``sources`` generators),
+:mod:`~sim.scenario.draws` (the ``montecarlo`` generator),
+:mod:`~sim.scenario.generator_checks` (``scene_generator:`` against the sections),
 :mod:`~sim.scenario.model` (:class:`Scenario`), :mod:`~sim.scenario.load` (YAML).
 """
 
@@ -34,6 +37,7 @@ from sim.scenario.fields import (
     WALLS,
     derive_seed,
 )
+from sim.scenario.generators import SCENE_GENERATORS, SceneGenerator, register_scene_generator
 from sim.scenario.head import HeadConfig, MismatchConfig
 from sim.scenario.load import load_scenario, parse_scenario
 from sim.scenario.model import Scenario
@@ -48,7 +52,7 @@ from sim.scenario.montecarlo import (
 )
 from sim.scenario.motion import MotionConfig
 from sim.scenario.robustness import PerturbationLevel, RobustnessConfig
-from sim.scenario.scenes import SceneSource, SceneSpec
+from sim.scenario.scenes import SceneSource, SceneSpec, place_source
 from sim.scenario.sections import DirectivityConfig, RoomConfig, SourceConfig, SpeechConfig
 from sim.scenario.study import DEFAULT_METHODS, BeamformerConfig, StudyConfig
 
@@ -59,7 +63,8 @@ __all__ = [
     "Distribution", "MonteCarloConfig", "MCTargetConfig", "MCInterferersConfig", "MCRoomConfig",
     "PerturbationLevel", "RobustnessConfig",
     "param_support", "sample_param",
-    "MotionConfig", "SceneSource", "SceneSpec", "load_scenario", "parse_scenario", "derive_seed",
+    "MotionConfig", "SceneSource", "SceneSpec", "place_source", "SCENE_GENERATORS",
+    "SceneGenerator", "register_scene_generator", "load_scenario", "parse_scenario", "derive_seed",
     "WALLS", "OCTAVE_BANDS_HZ", "SOURCE_WALL_MARGIN_M", "CLEARANCE_M", "MIN_ABSORPTION",
     "DEFAULT_HEAD_RADIUS_M", "DEFAULT_SOURCE_DISTANCE_M",
 ]

@@ -9,6 +9,7 @@ every trial it can draw.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -96,9 +97,6 @@ def montecarlo_problems(sc) -> list:
     problems = []
     if sc.study is not None:
         problems.append((base, "cannot be combined with a 'study' grid"))
-    if sc.sources:
-        problems.append((("sources",), "must be empty with a 'montecarlo' section (the "
-                         "trials draw their own target and interferers)"))
     if sc.room.dimensions_m is None:
         problems.append((("room", "dimensions_m"), "the montecarlo section needs a shoebox "
                          "room (dimensions_m), not a mesh"))
@@ -114,6 +112,11 @@ def montecarlo_problems(sc) -> list:
     r = sc.head.radius_m
     # largest source distance and vertical reach
     srcs = [mc.target] + ([mc.interferers] if mc.interferers.max_count > 0 else [])
+    # the fixed head-relative sources beside the draws (their placement is checked by
+    # sim.scenario.generator_checks): in every trial, at their own distance and angle
+    srcs += [SimpleNamespace(distance_m=s.distance_m,
+                             theta_deg=90.0 if s.theta_deg is None else s.theta_deg)
+             for s in sc.sources if s.position_m is None]
     d_max = max(param_support(s.distance_m)[1] for s in srcs)
     for s, name in ((mc.target, "target"), (mc.interferers, "interferers")):
         lo = param_support(s.distance_m)[0]

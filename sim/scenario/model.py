@@ -10,6 +10,12 @@ from sim.metrics.registry import METRICS, RESERVED, is_builtin, probe_metric
 from sim.scenario.checks import montecarlo_problems, scene_problems
 from sim.scenario.errors import Problems, ScenarioError, short
 from sim.scenario.fields import Section, base_dir, sofa_sampling_rate, transcript_problem
+from sim.scenario.generator_checks import (
+    SceneGeneratorConfig,
+    generated_problems,
+    generator_problems,
+)
+from sim.scenario.generators import SCENE_GENERATORS, default_generator
 from sim.scenario.head import HeadConfig
 from sim.scenario.localization import LocalizationConfig
 from sim.scenario.localization_checks import localization_problems, steering_problems
@@ -33,6 +39,8 @@ class Scenario(Section):
     seed: int = Field(0, ge=0)
     # before every field that names a method or a metric: validated (imported) first
     plugins: tuple[str, ...] = ()
+    #: the scene generator (sim.scenario.generators); None: grid / montecarlo / sources
+    scene_generator: SceneGeneratorConfig | None = None
     room: RoomConfig
     head: HeadConfig
     sources: list[SourceConfig] = Field(default_factory=list)
@@ -60,6 +68,11 @@ class Scenario(Section):
         except ScenarioError as exc:
             raise ValueError(exc.problems[0][1]) from None
         return specs
+
+    @field_validator("scene_generator", mode="before")
+    @classmethod
+    def _generator(cls, v):
+        return {"name": v} if isinstance(v, str) else v
 
     @field_validator("metrics")
     @classmethod
@@ -94,7 +107,7 @@ class Scenario(Section):
     def _cross(self):
         problems = []
         # --- sources -------------------------------------------------------
-        if self.study is not None:      # sources beside a grid: fixed extra interferers
+        if self.generator_name == "grid":   # sources beside a grid: fixed extra interferers
             problems += [(("sources", i, "role"), "beside a 'study' grid a source is a fixed "
                           "extra interferer (the grid places the target); pass role: "
                           "interferer") for i, s in enumerate(self.sources)
@@ -102,17 +115,14 @@ class Scenario(Section):
             problems += [(("sources", i, "name"), f"{s.name!r} is a name of the grid's own "
                           "sources; pick another") for i, s in enumerate(self.sources)
                          if s.name in ("target", "interferer")]
-        if self.noise:                  # the engines that do not render the fields yet
-            for key, on in (("motion", self.motion is not None),
-                            ("robustness", self.robustness is not None),
-                            ("study.steering", self.study is not None
-                             and "estimated" in self.study.steering)):
-                if on:
-                    problems.append((("noise",), f"diffuse noise fields are not rendered "
-                                     f"with '{key}'{' estimated' if key == 'study.steering' else ''}"
-                                     " (the still study steered by the oracle, the batch, "
-                                     "sim.render and sim.localize scenes render them); remove "
-                                     f"'noise' or '{key}'"))
+        if self.noise and self.motion is not None:
+            # the moving scene re-renders every block through time-varying responses;
+            # a diffuse field has no position to move, and no block renderer takes it
+            problems.append((("noise",), "diffuse noise fields are not rendered with "
+                             "'motion' (the moving-head study renders point sources block "
+                             "by block; the still study, estimated steering, the "
+                             "robustness sweep, the batch, sim.render and sim.localize "
+                             "scenes render them); remove 'noise' or 'motion'"))
         names = {}
         for i, f in enumerate(self.noise):
             other = [s.name for s in self.sources] + (["target", "interferer"]
@@ -121,11 +131,12 @@ class Scenario(Section):
                 problems.append((("noise", i, "name"), f"duplicate source name {f.name!r}; "
                                  "give each source and noise field its own name"))
             names.setdefault(f.name, i)
+        problems += generator_problems(self)
         if self.robustness is not None and self.study is None:
             problems.append((("robustness",), "needs a 'study' grid (its scenes are swept)"))
         if self.montecarlo is not None:
             problems += montecarlo_problems(self)
-        elif self.study is None:
+        elif self.generator_name == "sources":
             if not self.sources:
                 problems.append((("sources",), "list at least one source (or give a 'study')"))
             elif not any(s.role == "target" for s in self.sources):
@@ -153,6 +164,9 @@ class Scenario(Section):
                     f"{file_fs / 2:g} Hz, below fs / 2 = {self.fs / 2:g} Hz, and the upper "
                     f"band would be silent; pass fs <= {file_fs:g} or a SOFA file sampled "
                     f"at >= {self.fs:g} Hz")))
+        if problems:
+            raise Problems(problems)
+        problems += generated_problems(self)
         if problems:
             raise Problems(problems)
         problems += scene_problems(self)
@@ -186,14 +200,30 @@ class Scenario(Section):
         return self._path
 
     @property
+    def generator_name(self) -> str:
+        """The scene generator's name (:data:`sim.scenario.generators.SCENE_GENERATORS`):
+        ``scene_generator.name``, else ``montecarlo`` / ``grid`` / ``sources``."""
+        g = self.scene_generator
+        return g.name if g is not None else default_generator(self)
+
+    @property
+    def generator_params(self) -> dict:
+        """The keywords the scene generator is called with (``scene_generator.params``)."""
+        g = self.scene_generator
+        return dict(g.params) if g is not None else {}
+
+    @property
     def n_scenes(self) -> int:
-        if self.montecarlo is not None:
+        if SCENE_GENERATORS[self.generator_name].kind == "trials":
             return 0                        # see montecarlo.trials / sim.batch
-        return self.study.n_scenes if self.study is not None else 1
+        if self.generator_name == "grid":
+            return self.study.n_scenes
+        return len(self._expand())
 
     def scenes(self) -> list["SceneSpec"]:
-        """Every scene: the study grid (target az x interferer theta x interferer az,
-        in that nesting order), or one scene made of ``sources``."""
+        """Every scene, from the scene generator: the study grid (target az x interferer
+        theta x interferer az, in that nesting order), one scene made of ``sources``,
+        or a plugin generator's scenes (:mod:`sim.scenario.generators`)."""
         return self._expand()
 
     def scene(self, index: int) -> "SceneSpec":

@@ -1,11 +1,12 @@
 """User plugins: Python files or modules that register their own beamformers, metrics,
-localisers and room engines.
+localisers, room engines and scene generators.
 
 A scenario lists them under the top-level key ``plugins:`` (a path to a ``.py`` file,
 relative to the scenario, or an importable module name). Importing a plugin runs its
 ``@beamforming.register``, ``@sim.metrics.register_metric``,
-``@sim.localize.register_localizer`` and ``@sim.room.register_engine`` decorators, so its
-methods, metrics, localisers and engines are known by name to every runner. Each runner imports the
+``@sim.localize.register_localizer``, ``@sim.room.register_engine`` and
+``@sim.scenario.register_scene_generator`` decorators, so its methods, metrics,
+localisers, engines and scene generators are known by name to every runner. Each runner imports the
 scenario's plugins with :func:`import_plugins` in the main process (at load, so that the
 names are validated before any work) and in every worker, before any work.
 
@@ -28,6 +29,7 @@ from beamforming.registry import METHODS
 from sim.localize.registry import LOCALIZERS
 from sim.metrics.registry import METRICS
 from sim.room.engines import ENGINES
+from sim.scenario.generators import SCENE_GENERATORS
 
 __all__ = ["import_plugins", "resolve_plugin", "is_plugin_path", "PluginWarning"]
 
@@ -35,7 +37,7 @@ __all__ = ["import_plugins", "resolve_plugin", "is_plugin_path", "PluginWarning"
 _IMPORTED: dict[str, str] = {}
 #: Every registry a plugin may extend (a failed import is rolled back in each).
 REGISTRIES = {"methods": METHODS, "metrics": METRICS, "localizers": LOCALIZERS,
-              "engines": ENGINES}
+              "engines": ENGINES, "scene generators": SCENE_GENERATORS}
 
 
 class PluginWarning(UserWarning):
@@ -110,8 +112,8 @@ def import_plugins(specs: Sequence[str], *, source: str = "<plugins>",
     """Import every plugin of ``specs`` (absolute ``.py`` paths or module names) once.
 
     Idempotent: a plugin already imported in this process is not imported again. A
-    plugin that fails leaves nothing registered (its methods, metrics, localisers and
-    engines are removed again), so the names stay as before. ``warn_empty``: a plugin
+    plugin that fails leaves nothing registered (its methods, metrics, localisers,
+    engines and scene generators are removed again), so the names stay as before. ``warn_empty``: a plugin
     that registers nothing gets a one-line :class:`PluginWarning` (at load; the workers
     stay quiet).
 
@@ -142,5 +144,5 @@ def import_plugins(specs: Sequence[str], *, source: str = "<plugins>",
             warnings.warn_explicit(
                 f"{source}: plugins: plugin {spec!r} registered nothing (decorate its "
                 "functions with @beamforming.register, @sim.metrics.register_metric, "
-                "@sim.localize.register_localizer or @sim.room.register_engine, or remove "
-                "it from plugins:)", PluginWarning, spec, 0)
+                "@sim.localize.register_localizer, @sim.room.register_engine or "
+                "@sim.scenario.register_scene_generator, or remove it from plugins:)", PluginWarning, spec, 0)

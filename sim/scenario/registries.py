@@ -3,8 +3,9 @@
 A scenario names beamformer methods (``beamformer.methods``,
 :data:`beamforming.METHODS`), metrics (``metrics``, :data:`sim.metrics.METRICS`),
 localisers (``localization.methods``, ``study.steering_method``,
-``motion.follow_method``, :data:`sim.localize.LOCALIZERS`) and a room engine
-(``room.engine``, :data:`sim.room.ENGINES`); each is checked against its registry when
+``motion.follow_method``, :data:`sim.localize.LOCALIZERS`), a room engine
+(``room.engine``, :data:`sim.room.ENGINES`) and a scene generator
+(``scene_generator``, :data:`sim.scenario.generators.SCENE_GENERATORS`); each is checked against its registry when
 the scenario loads, after its ``plugins:`` are imported. ``python -m sim.run --list
 [SCENARIO]`` prints :func:`registries_text`: every registered name with its description,
 and for a scenario the effective parameters of each listed method (the section values
@@ -18,6 +19,7 @@ from beamforming.registry import METHODS, describe_params
 from sim.localize.registry import LOCALIZERS
 from sim.metrics.registry import METRICS, RESERVED
 from sim.room.engines import ENGINES
+from sim.scenario.generators import SCENE_GENERATORS
 
 __all__ = ["registries_text"]
 
@@ -52,6 +54,10 @@ def registries_text(scenario=None) -> str:
     lines.append("room engines (room.engine):")
     lines += [f"  {name} ({_engine_traits(e)}): {e.description}"
               for name, e in ENGINES.items()]
+    lines.append("scene generators (scene_generator; default: montecarlo with a "
+                 "montecarlo section, grid with a study section, else sources):")
+    lines += [f"  {name} ({g.kind}{', reads ' + g.section if g.section else ''}): "
+              f"{g.description}" for name, g in SCENE_GENERATORS.items()]
     if scenario is not None:
         where = scenario.path or scenario.name
         lines.append(f"{where}: the methods' effective parameters (lowest first: the "
@@ -59,7 +65,7 @@ def registries_text(scenario=None) -> str:
                      "method's own entry):")
         lines += [f"  {line}" for line in scenario.beamformer.describe().splitlines()]
         lines.append(f"  metrics: {', '.join(scenario.metrics)}; room engine: "
-                     f"{scenario.room.engine}")
+                     f"{scenario.room.engine}; scene generator: {scenario.generator_name}")
         if scenario.plugins:
             lines.append(f"  plugins: {', '.join(scenario.plugins)}")
     return "\n".join(lines)

@@ -1,7 +1,9 @@
 """Scenes: the sources of one simulation placed in the room and in the head frame.
 
-:func:`expand_scenes` turns a validated scenario into its :class:`SceneSpec` list (the
-study grid, or the one scene of its ``sources``), which :mod:`sim.scene` renders.
+:func:`expand_scenes` turns a validated scenario into its :class:`SceneSpec` list
+through its scene generator (:mod:`sim.scenario.generators`: the study grid
+``grid``, the one scene of its ``sources``, a plugin's), which :mod:`sim.scene`
+renders.
 Geometry follows :mod:`sim.geometry`; the head orientation ``R`` maps the head frame to
 the room frame.
 """
@@ -16,8 +18,10 @@ from typing import Any
 import numpy as np
 
 from sim.geometry import Directions
+from sim.scenario.generators import SCENE_GENERATORS, SceneGenerator, add_generator
 
-__all__ = ["SceneSource", "SceneSpec", "expand_scenes"]
+__all__ = ["SceneSource", "SceneSpec", "expand_scenes", "place_source", "grid_scenes",
+           "sources_scene", "fixed_sources"]
 
 
 @dataclass(frozen=True)
@@ -117,47 +121,75 @@ class SceneSpec:
         raise KeyError(f"scene {self.label!r} has no source {name!r} (has {self.names})")
 
 
-def expand_scenes(sc) -> list[SceneSpec]:
-    """Every scene of scenario ``sc``: the study grid (target az x interferer theta x
-    interferer az, in that nesting order), or one scene made of ``sources``; none for a
-    ``montecarlo`` scenario (its trials are drawn by :mod:`sim.batch`)."""
-    if sc.montecarlo is not None:     # trials are drawn by sim.batch, not expanded
-        return []
+def place_source(scenario, name: str, role: str, azimuth_deg: float | None = None,
+                 theta_deg: float = 90.0, distance_m: float | None = None, *,
+                 position_m=None, level_db: float = 0.0, speech: str | None = None
+                 ) -> SceneSource:
+    """A talker of a generated scene, placed against ``scenario``'s head.
+
+    Either head-relative (``azimuth_deg``, ``theta_deg`` in the head frame, deg;
+    ``distance_m`` from the head centre, m; default
+    :data:`sim.scenario.fields.DEFAULT_SOURCE_DISTANCE_M`) or at ``position_m`` (room
+    frame, m). ``speech`` defaults to the scenario's ``speech.<role>``; ``level_db``
+    is the dry level (dB, as ``sources[].level_db``). ``role``: ``target`` or
+    ``interferer``.
+    """
+    if role not in ("target", "interferer"):
+        raise ValueError(f"source {name!r}: role must be 'target' or 'interferer' (got "
+                         f"{role!r})")
+    head = np.asarray(scenario.head.position_m, dtype=float)
+    rot = scenario.head.rotation
+    speech = speech or getattr(scenario.speech, role)
+    if position_m is not None:
+        return source_abs(name, role, position_m, head, rot, speech, level_db)
+    if azimuth_deg is None:
+        raise ValueError(f"source {name!r}: give azimuth_deg (or position_m)")
+    from sim.scenario.fields import DEFAULT_SOURCE_DISTANCE_M
+    dist = DEFAULT_SOURCE_DISTANCE_M if distance_m is None else distance_m
+    return source_rel(name, role, float(azimuth_deg), float(theta_deg), float(dist), head,
+                      rot, speech, level_db)
+
+
+def fixed_sources(sc, directivity: bool = True) -> tuple[list[SceneSource], list[tuple]]:
+    """The scenario's ``sources`` placed against its head, and their locations: every
+    scene of ``sources``, the fixed extra talkers beside a grid (``directivity=False``:
+    the grid's sources radiate with ``study.source_directivity``)."""
     head = np.asarray(sc.head.position_m, dtype=float)
     rot = sc.head.rotation
-    if sc.study is None:
-        srcs, locs = [], []
-        for i, s in enumerate(sc.sources):
-            speech = s.speech or getattr(sc.speech, s.role)
-            d = s.directivity
-            dkw = {} if d is None else dict(
-                directivity=d.pattern, directivity_spec=d.spec,
-                facing=None if d.facing_vector is None else tuple(d.facing_vector))
-            if s.position_m is not None:
-                src = source_abs(s.name, s.role, s.position_m, head, rot, speech,
-                                  s.level_db)
-                locs.append(("sources", i, "position_m"))
-            else:
-                theta = 90.0 if s.theta_deg is None else s.theta_deg
-                src = source_rel(s.name, s.role, s.azimuth_deg, theta,
-                                  s.distance_m, head, rot, speech, s.level_db)
-                locs.append(("sources", i))
-            srcs.append(dataclasses.replace(src, **dkw) if dkw else src)
-        label = "_".join(f"{s.name}" for s in srcs)
-        return [SceneSpec(0, label, tuple(srcs), _locs=tuple(locs))]
-    st = sc.study
-    extras, extra_locs = [], []          # 'sources' beside the grid: in every scene
+    srcs, locs = [], []
     for i, s in enumerate(sc.sources):
         speech = s.speech or getattr(sc.speech, s.role)
+        d = s.directivity if directivity else None
+        dkw = {} if d is None else dict(
+            directivity=d.pattern, directivity_spec=d.spec,
+            facing=None if d.facing_vector is None else tuple(d.facing_vector))
         if s.position_m is not None:
-            extras.append(source_abs(s.name, s.role, s.position_m, head, rot, speech,
-                                     s.level_db))
-            extra_locs.append(("sources", i, "position_m"))
+            src = source_abs(s.name, s.role, s.position_m, head, rot, speech, s.level_db)
+            locs.append(("sources", i, "position_m"))
         else:
             theta = 90.0 if s.theta_deg is None else s.theta_deg
-            extras.append(source_rel(s.name, s.role, s.azimuth_deg, theta, s.distance_m,
-                                     head, rot, speech, s.level_db))
-            extra_locs.append(("sources", i))
+            src = source_rel(s.name, s.role, s.azimuth_deg, theta, s.distance_m, head, rot,
+                             speech, s.level_db)
+            locs.append(("sources", i))
+        srcs.append(dataclasses.replace(src, **dkw) if dkw else src)
+    return srcs, locs
+
+
+def sources_scene(sc) -> list[SceneSpec]:
+    """The generator ``sources``: one scene made of the scenario's ``sources``."""
+    srcs, locs = fixed_sources(sc)
+    label = "_".join(f"{s.name}" for s in srcs)
+    return [SceneSpec(0, label, tuple(srcs), _locs=tuple(locs))]
+
+
+def grid_scenes(sc) -> list[SceneSpec]:
+    """The generator ``grid``: the ``study`` section's target az x interferer theta x
+    interferer az (in that nesting order), one target and one interferer per scene,
+    the scenario's ``sources`` as fixed extra interferers in every scene."""
+    head = np.asarray(sc.head.position_m, dtype=float)
+    rot = sc.head.rotation
+    st = sc.study
+    extras, extra_locs = fixed_sources(sc, False)   # 'sources' beside the grid: in every scene
     out = []
     k = 0
     for ti, taz in enumerate(st.target_azimuths_deg):
@@ -185,3 +217,63 @@ def expand_scenes(sc) -> list[SceneSpec]:
     return out
 
 
+add_generator(SceneGenerator(
+    "grid", lambda sc: grid_scenes(sc), section="study",
+    description="the paper's grid (study section): target azimuths x interferer polar "
+                "angles x interferer azimuths, one target and one interferer per scene"))
+add_generator(SceneGenerator(
+    "sources", lambda sc: sources_scene(sc),
+    description="one scene of the scenario's sources (any number of talkers, any roles)"))
+
+
+def _checked(name: str, scenes) -> list[SceneSpec]:
+    """A generator's output checked and re-indexed; a source without a location in
+    the scenario is reported at ``scene_generator``; the study coordinates default to
+    the first target's and the first interferer's directions."""
+    if not isinstance(scenes, (list, tuple)) or not scenes:
+        raise ValueError(f"generator {name!r} returned {type(scenes).__name__}, not a "
+                         "non-empty list of SceneSpec")
+    out, labels = [], set()
+    for k, s in enumerate(scenes):
+        if not isinstance(s, SceneSpec) or not s.sources or not all(
+                isinstance(x, SceneSource) for x in s.sources):
+            raise ValueError(f"generator {name!r}: scene {k} is not a SceneSpec of "
+                             "SceneSource (use sim.scenario.place_source)")
+        names = [x.name for x in s.sources]
+        if len(set(names)) != len(names):
+            raise ValueError(f"generator {name!r}: scene {k} ({s.label!r}) repeats a "
+                             f"source name ({names})")
+        if not s.targets:
+            raise ValueError(f"generator {name!r}: scene {k} ({s.label!r}) has no source "
+                             "with role 'target'")
+        if s.label in labels:
+            raise ValueError(f"generator {name!r}: two scenes are labelled {s.label!r}")
+        labels.add(s.label)
+        t, i = s.targets[0], (s.interferers[0] if s.interferers else None)
+        out.append(dataclasses.replace(
+            s, index=k,
+            target_azimuth_deg=(s.target_azimuth_deg if s.target_azimuth_deg is not None
+                                else t.azimuth_deg),
+            interferer_azimuth_deg=(s.interferer_azimuth_deg
+                                    if s.interferer_azimuth_deg is not None or i is None
+                                    else i.azimuth_deg),
+            interferer_theta_deg=(s.interferer_theta_deg
+                                  if s.interferer_theta_deg is not None or i is None
+                                  else i.theta_deg),
+            _locs=s._locs if len(s._locs) == len(s.sources) else
+            (("scene_generator",),) * len(s.sources)))
+    return out
+
+
+def expand_scenes(sc) -> list[SceneSpec]:
+    """Every scene of scenario ``sc``, from its scene generator
+    (:attr:`Scenario.generator_name`, :data:`SCENE_GENERATORS`): the study grid (target
+    az x interferer theta x interferer az, in that nesting order), the one scene of
+    ``sources``, a plugin's scenes; none for a ``trials`` generator (``montecarlo``:
+    its trials are drawn by :mod:`sim.batch`)."""
+    gen = SCENE_GENERATORS[sc.generator_name]
+    if gen.kind == "trials":           # trials are drawn by sim.batch, not expanded
+        return []
+    if gen.name in ("grid", "sources"):
+        return gen.function(sc)
+    return _checked(gen.name, gen.function(sc, **sc.generator_params))
