@@ -4,7 +4,9 @@ A robot has no oracle of its talker's direction. With ``study.steering: estimate
 every scene's look is found from what the robot hears: the first
 ``study.steering_duration_s`` of the scene's 12-channel *mixture* (target and every
 interferer through their RIRs, the microphone mismatch folded in, the sensor
-self-noise added where the scenario has it), localised with the head's nominal
+self-noise added where the scenario has it, the ``noise:`` fields at their level re
+the target, the same renders the scores hear, :mod:`sim.evaluate.noise_fields`),
+localised with the head's nominal
 transfer functions (:func:`sim.localize.estimate.estimate_doa`, method
 ``study.steering_method``, modes of ``study.steering_vote_frame_s`` frame
 votes). The target image alone is never used:
@@ -13,7 +15,8 @@ the robot does not have it.
 Which estimate is the target is decided without the truth (``study.target_selection``,
 :mod:`sim.localize.selection`): ``wake`` -- the target first speaks alone for
 ``study.wake_s`` (its last ``wake_s`` of speech rendered alone through its RIR, with
-the scene's self-noise, before the scored scene; the scored scene is the overlapped
+the scene's self-noise and noise fields, before the scored scene; the scored scene is
+the overlapped
 part, unchanged) and the direction heard then is locked as the look; ``front`` -- the
 estimate nearest the head's facing direction; ``loudest`` -- the strongest estimate;
 ``oracle`` -- the estimate nearest the true target (identity given, labelled so). The
@@ -38,6 +41,7 @@ import numpy as np
 import pandas as pd
 from scipy.signal import oaconvolve
 
+from sim.evaluate.noise_fields import field_scales, plan_field
 from sim.evaluate.plan import StudyPlan
 from sim.evaluate.scene_designs import scene_noise
 from sim.geometry import Directions, sphere_grid
@@ -71,9 +75,10 @@ def rounded_look(d: Directions, step_deg: float = LOOK_ROUND_DEG) -> Directions:
 
 
 def scene_mixture(scene, rirs, dry, n: int, noise_std: float | None = None,
-                  seed: int = 0) -> np.ndarray:
+                  seed: int = 0, field: np.ndarray | None = None) -> np.ndarray:
     """The (N, n) microphone signals of a study scene: every source through its RIR
-    (``rirs[position key]``, (N, T)), plus the scene's self-noise if ``noise_std``."""
+    (``rirs[position key]``, (N, T)), plus the scene's self-noise if ``noise_std``,
+    plus ``field`` (N, >= n, the scene's noise fields at their level) if given."""
     sources = [(scene.target, scene.target_position), *scene.interferers]
     first = np.asarray(rirs[scene.target_position], float)
     x = np.zeros((first.shape[0], n))
@@ -81,19 +86,25 @@ def scene_mixture(scene, rirs, dry, n: int, noise_std: float | None = None,
         x += oaconvolve(np.asarray(rirs[key], float), dry[name][None, :n], axes=1)[:, :n]
     if noise_std is not None:
         x += scene_noise(first.shape[0], n, noise_std, seed, scene.index)
+    if field is not None:
+        x += field[:, :n]
     return x
 
 
 def wake_segment(scene, rirs, dry, n_wake: int, noise_std: float | None = None,
-                 seed: int = 0) -> np.ndarray:
+                 seed: int = 0, field: np.ndarray | None = None) -> np.ndarray:
     """The (N, n_wake) signals of the target speaking alone before the scene (``wake``):
     the last ``n_wake`` samples of its dry signal (not the scene's first seconds, which
     the mixture's localisation hears) through its RIR, plus self-noise if
-    ``noise_std`` (its own draw, seeded apart from the scene's)."""
+    ``noise_std`` (its own draw, seeded apart from the scene's) and the last ``n_wake``
+    samples of ``field`` (N, >= n_wake; the noise fields go on while the target is
+    alone) if given."""
     rir = np.asarray(rirs[scene.target_position], float)
     x = oaconvolve(rir, dry[scene.target][None, -n_wake:], axes=1)[:, :n_wake]
     if noise_std is not None:
         x += scene_noise(rir.shape[0], n_wake, noise_std, seed + 1, scene.index)
+    if field is not None:
+        x += field[:, field.shape[1] - n_wake:]
     return x
 
 
@@ -166,11 +177,14 @@ def estimated_looks(plan: StudyPlan, head, rirs, dry, study, grid_step_deg: floa
     n = min(n_avail, int(round(study.steering_duration_s * plan.fs)))
     n_wake = min(n_avail, int(round(study.wake_s * plan.fs)))
     grid = sphere_grid(grid_step_deg)
+    field = plan_field(head, plan, n_avail)       # the scored scenes' own fields
+    scales = None if field is None else field_scales(plan, dry, rirs, n_avail)
     looks, rows = {}, []
     for s in plan.scenes:
         std = None if noise_stds is None else noise_stds.get(s.index)
-        x = scene_mixture(s, rirs, dry, n, std, plan.seed)
-        wake = wake_segment(s, rirs, dry, n_wake, std, plan.seed) \
+        f = None if field is None else scales[s.index] * field
+        x = scene_mixture(s, rirs, dry, n, std, plan.seed, f)
+        wake = wake_segment(s, rirs, dry, n_wake, std, plan.seed, f) \
             if study.target_selection == "wake" else None
         given = 1 + len(s.interferers) if study.n_sources == "known" else None
         if study.target_selection == "oracle":           # the identity is given

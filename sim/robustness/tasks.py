@@ -2,7 +2,8 @@
 study grid, every swept method at every WNG bound.
 
 The room sees the perturbed array (microphones displaced, gains and phases mismatched,
-self-noise added); the designs use the nominal head, steered at the target direction
+self-noise added; the scenario's ``noise:`` fields rendered on it,
+:mod:`sim.evaluate.noise_fields`); the designs use the nominal head, steered at the target direction
 off by the level's DOA error. Per (scene, method, bound) the task returns the input and
 output fwSegSNR (``input_db``, ``output_db``; every other metric of the scenario as
 ``input_<suffix>``, ``output_<suffix>``, :data:`sim.metrics.METRICS`) and two
@@ -26,6 +27,7 @@ from beamforming.registry import design_weights
 from sim.cache import Cache
 from sim.evaluate.designs import TransferMemo
 from sim.evaluate.keys import room_description
+from sim.evaluate.noise_fields import field_scales, plan_field
 from sim.evaluate.plan import dry_signals, study_plan
 from sim.evaluate.rirs import source_rirs
 from sim.evaluate.scenes import (
@@ -118,11 +120,17 @@ def _perturbed_array(scenario, plan, level, seed, head, cache_dir) -> _Array:
             stds[s.index] = self_noise_std({k: dry[k] for k in srcs},
                                            {k: rirs[p] for k, p in srcs.items()},
                                            level.self_noise_snr_db, n)
+    # the noise fields on the array the room sees (displaced microphones, their gains),
+    # the same streams in every level and draw (seeded by the scenario, as in the study)
+    field = plan_field(true_head, plan, n)
+    scales = None if field is None else field_scales(plan, dry, rirs, n)
+    if field is not None and gains is not None:
+        field = apply_mic_gains(field, gains)
     metrics = ("fwsegsnr", *[m for m in plan.metrics if m not in ("fwsegsnr", "asr")])
     inputs = EvalInputs(rirs=rirs, firs={}, dry=dry, n=n, fs=plan.fs, metrics=metrics,
                         ref_mic=frontmost_mic(head), n_mics=head.n_mics, seed=seed,
-                        noise_stds=stds, noise_tag="noise",
-                        spectra=dry_spectra(dry, rirs, plan.fir_length))
+                        noise_stds=stds, noise_tag="noise", noise_field=field,
+                        field_scales=scales, spectra=dry_spectra(dry, rirs, plan.fir_length))
     inputs.mic_renders = mic_renders(inputs, scene_sources(plan.scenes))
     return _Array(true_head, np.ones(head.n_mics) if gains is None else gains, inputs)
 

@@ -49,8 +49,8 @@ def generator_problems(sc) -> list:
                  "see 'plugins')")]
     problems = []
     if gen.section is not None and getattr(sc, gen.section) is None:
-        problems.append((("scene_generator", "name"), f"generator {name!r} reads the "
-                         f"'{gen.section}' section: add it"))
+        return [(("scene_generator", "name"), f"generator {name!r} reads the "
+                 f"'{gen.section}' section: add it")]
     if name != "montecarlo" and sc.montecarlo is not None:
         problems.append((("montecarlo",), f"is read by the 'montecarlo' generator only, not "
                          f"by {name!r}; remove it or the scene_generator"))
@@ -58,10 +58,12 @@ def generator_problems(sc) -> list:
             and sc.scene_generator.params:
         problems.append((("scene_generator", "params"), f"generator {name!r} takes no "
                          "params (it reads the scenario's own sections); remove them"))
-    if name != "grid" and sc.study is not None:
-        problems += [(("study", f), f"is read by the 'grid' generator only, not by "
-                      f"{name!r}; remove it (or use scene_generator: grid)")
-                     for f in GRID_FIELDS if f in sc.study.model_fields_set]
+    grid_set = [f for f in GRID_FIELDS if sc.study is not None
+                and f in sc.study.model_fields_set]
+    if name != "grid" and grid_set:
+        problems.append((("study", grid_set[0]), f"is read by the 'grid' generator only, "
+                         f"not by {name!r}; remove {', '.join(grid_set)} (or use "
+                         "scene_generator: grid)"))
     if name not in (*BUILTIN_SCENES, "montecarlo") and sc.sources:
         problems.append((("sources",), f"generator {name!r} places every talker; pass "
                          "fixed ones through its params, or remove 'sources'"))

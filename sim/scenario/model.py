@@ -138,7 +138,8 @@ class Scenario(Section):
             problems += montecarlo_problems(self)
         elif self.generator_name == "sources":
             if not self.sources:
-                problems.append((("sources",), "list at least one source (or give a 'study')"))
+                problems.append((("sources",), "list at least one source (or give a 'study' "
+                                 "grid or a scene_generator)"))
             elif not any(s.role == "target" for s in self.sources):
                 problems.append((("sources",), "needs at least one source with role 'target'"))
             seen = {}
