@@ -214,16 +214,88 @@ def test_localise_three_talkers_in_babble(tmp_path):
     assert list(t[errs].columns) == errs and np.isfinite(t[errs].to_numpy()).all()
 
 
-@pytest.mark.parametrize("key", ["motion", "robustness", "study.steering"])
-def test_noise_refused_where_it_is_not_rendered(key):
+def test_noise_refused_with_motion_in_one_line():
     d = _three()
-    if key == "study.steering":
-        d["study"]["steering"] = ["oracle", "estimated"]
-    elif key == "robustness":
-        d["robustness"] = {"wng_db": [-20], "levels": [{"name": "nominal"}]}
-    else:
-        d["motion"] = {"head": {"pitch_deg": {"amplitude_deg": 20.0, "period_s": 2.5}}}
+    d["motion"] = {"head": {"pitch_deg": {"amplitude_deg": 20.0, "period_s": 2.5}}}
     with pytest.raises(ScenarioError) as e:
         parse_scenario(d, base_dir=THREE.parent)
     msg = str(e.value)
-    assert "noise: diffuse noise fields are not rendered" in msg and key in msg, msg
+    assert "noise: diffuse noise fields are not rendered with 'motion'" in msg, msg
+    assert len(msg.strip().splitlines()) == 1, msg
+
+
+def _fake_detect(seen):
+    from sim.geometry import Directions
+    from sim.localize.selection import Detected
+
+    def detect(x, fs, head, method, grid, vote_frame_s=None, n_sources=None):
+        seen.append(np.array(x))
+        return Detected(Directions.from_degrees([90.0], [90.0]), np.ones(1))
+    return detect
+
+
+def test_estimated_steering_hears_the_noise_field(head, monkeypatch):
+    """The mixture (and the wake segment) the robot localises from holds the scored
+    scene's own noise field, at its level re the target image."""
+    import dataclasses
+
+    from sim.evaluate import steering
+
+    d = _three()
+    d["study"]["steering"] = ["oracle", "estimated"]
+    d["study"]["target_azimuths_deg"] = [90]
+    sc = parse_scenario(d, base_dir=THREE.parent)
+    assert sc.noise and "estimated" in sc.study.steering       # loads now
+    plan = study_plan(sc, quick=True)
+    n = 16000 * 2
+    rng = np.random.default_rng(1)
+    dry = {name: rng.standard_normal(n) for name in plan.speech}
+    rir = np.zeros((head.n_mics, 64))
+    rir[:, 3] = 0.5
+    rirs = {k: rir for s in plan.scenes for k in
+            (s.target_position, *[p for _, p in s.interferers])}
+    got = {}
+    for tag, p in (("with", plan), ("without", dataclasses.replace(plan, noise_fields=()))):
+        seen = []
+        monkeypatch.setattr(steering, "detect_sources", _fake_detect(seen))
+        steering.estimated_looks(p, head, rirs, dry, sc.study, 10.0)
+        got[tag] = seen                 # per scene: the mixture, then the wake segment
+    field = plan_field(head, plan, n)
+    scales = field_scales(plan, dry, rirs, n)
+    m = min(n, int(round(sc.study.steering_duration_s * plan.fs)))
+    k = int(round(sc.study.wake_s * plan.fs))
+    for j, s in enumerate(plan.scenes):
+        mix_f = got["with"][2 * j] - got["without"][2 * j]
+        wake_f = got["with"][2 * j + 1] - got["without"][2 * j + 1]
+        assert np.allclose(mix_f, scales[s.index] * field[:, :m], atol=1e-12)
+        assert np.allclose(wake_f, scales[s.index] * field[:, n - k:], atol=1e-12)
+        # -10 dB re the target's image (0.5 * dry) at the microphones, over the mixture
+        ratio = np.mean(mix_f ** 2) / np.mean((0.5 * dry["target"][:m]) ** 2)
+        assert 10 * np.log10(ratio) == pytest.approx(-10.0, abs=0.5)
+
+
+@pytest.mark.slow
+def test_robustness_sweep_scores_the_noise_field():
+    from sim.robustness.tasks import level_task
+    from sim.scenario import RobustnessConfig
+
+    base = yaml.safe_load((ROOT / "scenarios" / "two_speaker_anechoic.yaml").read_text())
+    base["study"].update(target_azimuths_deg=[90.0], interferer_azimuths_deg=[45.0],
+                         interferer_theta_deg=[90.0])
+    base["speech"]["quick_duration_s"] = 3.0
+    cfg = RobustnessConfig(wng_db=[-20.0], methods=["mvdr_superdirective"], draws=1,
+                           levels=[{"name": "nominal"}])
+    rows = {}
+    for tag, noise in (("loud", 0.0), ("none", None)):
+        d = yaml.safe_load(yaml.safe_dump(base))
+        if noise is not None:
+            d["noise"] = [{"name": "babble", "kind": "babble", "level_db": noise}]
+        d["robustness"] = {"wng_db": [-20.0], "methods": ["mvdr_superdirective"],
+                           "levels": [{"name": "nominal"}]}
+        sc = parse_scenario(d, base_dir=ROOT / "scenarios")
+        rows[tag] = level_task(sc, cfg, 0, 0, quick=True)[0]
+    # a field as loud as the target at the head lowers the scores; the design (nominal
+    # head, its DI) is unchanged
+    assert rows["loud"]["input_db"] < rows["none"]["input_db"] - 2.0
+    assert rows["loud"]["output_db"] < rows["none"]["output_db"] - 1.0
+    assert rows["loud"]["di_design_db"] == pytest.approx(rows["none"]["di_design_db"])
