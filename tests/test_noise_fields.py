@@ -214,14 +214,44 @@ def test_localise_three_talkers_in_babble(tmp_path):
     assert list(t[errs].columns) == errs and np.isfinite(t[errs].to_numpy()).all()
 
 
-def test_noise_refused_with_motion_in_one_line():
-    d = _three()
-    d["motion"] = {"head": {"pitch_deg": {"amplitude_deg": 20.0, "period_s": 2.5}}}
-    with pytest.raises(ScenarioError) as e:
-        parse_scenario(d, base_dir=THREE.parent)
-    msg = str(e.value)
-    assert "noise: diffuse noise fields are not rendered with 'motion'" in msg, msg
-    assert len(msg.strip().splitlines()) == 1, msg
+def _nodding(noise) -> dict:
+    d = yaml.safe_load((ROOT / "scenarios" / "nodding_head.yaml").read_text())
+    d["speech"]["quick_duration_s"] = 1.5
+    d["study"].update(target_azimuths_deg=[90], interferer_azimuths_deg=[45],
+                      interferer_theta_deg=[90.0])
+    d["beamformer"]["methods"] = ["rlsfi_2d"]
+    if noise is not None:
+        d["noise"] = [{"name": "babble", "kind": "babble", "level_db": noise}]
+    return d
+
+
+@pytest.mark.slow
+def test_motion_study_scores_the_noise_field():
+    from sim.cache import Cache
+    from sim.study.motion import run_motion_study
+
+    res = {}
+    for tag, noise in (("loud", 0.0), ("none", None)):
+        sc = parse_scenario(_nodding(noise), base_dir=ROOT / "scenarios")
+        res[tag] = run_motion_study(sc, quick=True, progress=False,
+                                    cache=Cache(enabled=False)).scenes
+    loud, none = res["loud"].set_index("steering"), res["none"].set_index("steering")
+    assert list(loud.index) == list(none.index) == ["bank", "fixed", "static"]
+    cols = ["input_db", "rlsfi_2d_db", "input_si_sdr_db", "rlsfi_2d_si_sdr_db"]
+    # a field as loud as the target: every score of every steering falls
+    assert (loud[cols].to_numpy() < none[cols].to_numpy() - 0.5).all()
+
+
+def test_moving_scene_render_holds_the_field(head):
+    from sim.scene.moving import simulate_moving_scene
+
+    sc = parse_scenario(_nodding(-10.0), base_dir=ROOT / "scenarios")
+    sc = sc.model_copy(update={"room": sc.room.model_copy(update={"engine": "anechoic"})})
+    mix, _ = simulate_moving_scene(sc, sc.scene(0), duration_s=1.0)
+    assert mix.roles["babble"] == "noise"
+    ratio = np.mean(mix.images["babble"] ** 2) / np.mean(mix.images["target"] ** 2)
+    assert 10 * np.log10(ratio) == pytest.approx(-10.0, abs=1e-9)
+    assert np.allclose(mix.mixture, sum(mix.images.values()))
 
 
 def _fake_detect(seen):

@@ -115,14 +115,6 @@ class Scenario(Section):
             problems += [(("sources", i, "name"), f"{s.name!r} is a name of the grid's own "
                           "sources; pick another") for i, s in enumerate(self.sources)
                          if s.name in ("target", "interferer")]
-        if self.noise and self.motion is not None:
-            # the moving scene re-renders every block through time-varying responses;
-            # a diffuse field has no position to move, and no block renderer takes it
-            problems.append((("noise",), "diffuse noise fields are not rendered with "
-                             "'motion' (the moving-head study renders point sources block "
-                             "by block; the still study, estimated steering, the "
-                             "robustness sweep, the batch, sim.render and sim.localize "
-                             "scenes render them); remove 'noise' or 'motion'"))
         names = {}
         for i, f in enumerate(self.noise):
             other = [s.name for s in self.sources] + (["target", "interferer"]

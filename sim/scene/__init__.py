@@ -45,7 +45,7 @@ from sim.signals.mix import Mixture, mix
 from sim.signals.speech import speech_signal
 
 __all__ = ["build_head", "build_room", "scene_rirs", "simulate_scene", "source_directivity",
-           "speech_seed"]
+           "speech_seed", "with_noise_fields"]
 
 
 def build_head(cfg, fs: int | None = None):
@@ -177,11 +177,11 @@ def simulate_scene(scenario: Scenario, scene: SceneSpec | int = 0, duration_s: f
               self_noise_snr_db=h.self_noise_snr_db, mismatch=h.mismatch,
               seed=derive_seed(scenario.seed, "mix"), roles=scene.roles)
     if scenario.noise:
-        out = _with_fields(scenario, scene, out, head)
+        out = with_noise_fields(scenario, scene, out, head)
     return out
 
 
-def _with_fields(scenario: Scenario, scene: SceneSpec, out: Mixture, head) -> Mixture:
+def with_noise_fields(scenario: Scenario, scene: SceneSpec, out: Mixture, head) -> Mixture:
     """``out`` with the scenario's diffuse noise fields added (images of role
     ``"noise"``), scaled re the first target's image (the study's level,
     :mod:`sim.evaluate.noise_fields`); the self-noise keeps its level."""

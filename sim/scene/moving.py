@@ -3,7 +3,9 @@
 :func:`simulate_moving_scene` is :func:`sim.scene.simulate_scene` for a moving head
 and moving sources: the same speech, levels, seeds, mismatch and self-noise
 (:func:`sim.signals.mix.mix_images`), the images rendered along one pose schedule holding every
-source of the scene (so the pose track lists them all).
+source of the scene (so the pose track lists them all), the scenario's ``noise:``
+fields added as in the still scene (an isotropic field does not change as the head
+moves).
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import numpy as np
 from sim.motion.render import MovingRenderer
 from sim.motion.schedule import PoseSchedule, pose_schedule
 from sim.scenario import derive_seed
-from sim.scene import build_head, build_room, speech_seed
+from sim.scene import build_head, build_room, speech_seed, with_noise_fields
 from sim.signals.mix import Mixture, level, mix_images
 from sim.signals.speech import speech_signal
 
@@ -65,4 +67,6 @@ def simulate_moving_scene(scenario, scene, quick: bool = False, *, duration_s=No
     mixture = mix_images(images, scenario.fs, self_noise_snr_db=h.self_noise_snr_db,
                          mismatch=h.mismatch, seed=derive_seed(scenario.seed, "mix"),
                          roles=scene.roles)
+    if scenario.noise:
+        mixture = with_noise_fields(scenario, scene, mixture, room.head)
     return mixture, sch

@@ -18,6 +18,11 @@ For every scene of the study grid, with the target direction known at every mome
    target's angle out of the head's horizontal plane (the same speech in both, so the
    difference is the motion's cost alone).
 
+The scenario's ``noise:`` fields are interference in every scene, moving or still, at
+their level re the still target image (:mod:`sim.evaluate.noise_fields`). A diffuse
+field is isotropic: its cross-spectra at the microphones do not change when the head
+turns or moves, so one rendering serves the moving head and the still one.
+
 A design that lives on a ring (a method with a ``plane_theta_deg`` parameter, e.g.
 ``rlsfi_1d``) can only follow the target's azimuth; a sphere design follows azimuth
 and elevation. Everything stays linear, so the mixture's output is the sum of the
@@ -39,6 +44,7 @@ from beamforming.registry import METHODS, method_params
 from sim.blas import blas_threads
 from sim.cache import Cache
 from sim.evaluate.designs import TransferMemo, design_cached, polynomial_branches_cached
+from sim.evaluate.noise_fields import plan_field
 from sim.evaluate.plan import column, dry_signals, run_plan
 from sim.evaluate.progress import progress_bar
 from sim.evaluate.scorer import MetricScorer
@@ -137,11 +143,21 @@ def _plane_table(per_frame, plane_off, plan, steering, fw, fs, start: int = 0
 @dataclass
 class MovingImages:
     """The N-channel image of every distinct (source name, position key): moving along
-    its pose schedule, and with everything still (the reference of the motion's cost)."""
+    its pose schedule, and with everything still (the reference of the motion's cost);
+    ``field`` (N, n) the plan's noise fields and ``field_scales`` their factor per scene
+    index (the still target image's RMS over the microphones), None without ``noise:``."""
 
     moving: dict
     still: dict
     schedules: dict
+    field: np.ndarray | None = None
+    field_scales: dict | None = None
+
+    def noise(self, scene):
+        """The noise fields of ``scene`` (N, n), or 0 without."""
+        if self.field is None:
+            return 0.0
+        return self.field_scales[scene.index] * self.field
 
 
 def moving_images(scenario, plan, head, room, dry: dict, n: int,
@@ -169,6 +185,10 @@ def moving_images(scenario, plan, head, room, dry: dict, n: int,
         h = room.rir(key, make_directivity(plan.source_directivity, key, hp))
         img = oaconvolve(h, dry[name][None, :], axes=1)[:, :n]   # once per source: no reuse
         out.still[(name, key)] = img if gains is None else apply_mic_gains(img, gains)
+    out.field = plan_field(head, plan, n)     # isotropic: the same moving or still
+    if out.field is not None:                 # scaled as sim.evaluate.noise_fields does
+        out.field_scales = {s.index: float(np.sqrt(np.mean(
+            out.still[(s.target, s.target_position)] ** 2))) for s in plan.scenes}
     return out
 
 
@@ -257,7 +277,7 @@ def _follow(st: _Steering, out: MotionScores, images: MovingImages, s, sch, dirs
     (:mod:`sim.study.follow`: the target chosen by ``study.target_selection``); its
     per-frame DOA errors into ``out.doa``."""
     timg = images.moving[(s.target, s.target_position)]
-    iimg = st.later(sum(images.moving[src] for src in s.interferers))
+    iimg = st.later(sum(images.moving[src] for src in s.interferers)) + images.noise(s)
     policy = study.target_selection
     given = 1 + len(s.interferers) if study.n_sources == "known" else None
     f = followed_looks(timg + iimg, st.plan.fs, st.head, sch.times_s, policy,
@@ -303,7 +323,8 @@ def steered_scores(scenario, plan, head, images: MovingImages, n: int, cache: Ca
                     continue
                 imgs = images.still if steer == "static" else images.moving
                 timg = imgs[(tname, tkey)]
-                iimgs = [st.later(sum(imgs[src] for src in s.interferers)) for s in group]
+                iimgs = [st.later(sum(imgs[src] for src in s.interferers)) + images.noise(s)
+                         for s in group]
                 out.add("input", steer, timg[m0], [timg[m0] + x[m0] for x in iimgs], group,
                         plan, mo.frame_s, st.start)
                 for m in plan.methods:
