@@ -267,3 +267,17 @@ def test_batch_trial_scores_the_fixed_source(tmp_path):
     w, wo = out["with"]["metrics"], out["without"]["metrics"]
     # a third talker 6 dB louder lowers the input SNR by several dB
     assert w["input_db"] < wo["input_db"] - 2.0
+
+
+@pytest.mark.usefixtures("clean_registries")
+def test_example_plugin_generator():
+    sc = load_scenario(ROOT / "examples" / "plugin_scenes.yaml")
+    scenes = sc.scenes()
+    assert sc.generator_name == "talker_ring" and [s.label for s in scenes] == \
+        ["offset45", "offset90"]
+    az = [[round(x.azimuth_deg, 9) for x in s.sources] for s in scenes]
+    assert az == [[90.0, 135.0, 45.0], [90.0, 180.0, 0.0]]
+    assert [x.speech for x in scenes[0].sources] == ["builtin:slt", "builtin:rms",
+                                                     "builtin:awb"]
+    assert [f.name for f in sc.noise] == ["babble"]
+    assert len(study_plan(sc, quick=True).scenes) == 2
