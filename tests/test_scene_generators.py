@@ -281,3 +281,21 @@ def test_example_plugin_generator():
                                                      "builtin:awb"]
     assert [f.name for f in sc.noise] == ["babble"]
     assert len(study_plan(sc, quick=True).scenes) == 2
+
+
+def test_sources_generator_under_a_study():
+    d = _anechoic()
+    d["study"] = {"repetitions": 1}
+    d["scene_generator"] = "sources"
+    d["sources"] = [{"name": "t", "role": "target", "azimuth_deg": 90.0, "distance_m": 1.0},
+                    {"name": "i", "role": "interferer", "azimuth_deg": 200.0,
+                     "theta_deg": 80.0, "distance_m": 1.5}]
+    scene = study_plan(parse_scenario(d, base_dir=SC), quick=True).scenes[0]
+    assert (scene.target_azimuth_deg, scene.interferer_azimuth_deg, scene.theta_int_deg) \
+        == pytest.approx((90.0, 200.0, 80.0))
+    d["sources"] = d["sources"][:1]
+    _one_line_error(d, SC, "scene_generator: scene 0 ('t') has 1 targets and 0 interferers")
+    # without a study the one scene keeps no grid coordinates (as before)
+    d.pop("study")
+    d.pop("scene_generator")
+    assert parse_scenario(d, base_dir=SC).scenes()[0].target_azimuth_deg is None

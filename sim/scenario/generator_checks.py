@@ -99,11 +99,11 @@ def _beside_draws(sc) -> list:
 
 
 def generated_problems(sc) -> list:
-    """A plugin generator run once on the scenario: what it raised or returned wrong,
-    and, under a ``study``, one target and at least one interferer in every scene;
-    ``noise:`` names apart from the scenes' sources."""
+    """A generator of scenes other than ``grid`` run once on the scenario: what it
+    raised or returned wrong, and, under a ``study``, one target and at least one
+    interferer in every scene; ``noise:`` names apart from the scenes' sources."""
     name = sc.generator_name
-    if name in (*BUILTIN_SCENES, "montecarlo") or SCENE_GENERATORS[name].kind != "scenes":
+    if name == "grid" or SCENE_GENERATORS[name].kind != "scenes":
         return []
     try:
         scenes = sc.scenes()
@@ -119,6 +119,8 @@ def generated_problems(sc) -> list:
                              "interferers; the study scores one target against at least "
                              "one interferer per scene"))
             break
+    if name in BUILTIN_SCENES:          # ('sources' names are checked with the noise)
+        return problems
     noise = {f.name for f in sc.noise}
     clash = sorted({n for s in scenes for n in s.names} & noise)
     if clash:

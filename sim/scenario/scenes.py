@@ -226,10 +226,11 @@ add_generator(SceneGenerator(
     description="one scene of the scenario's sources (any number of talkers, any roles)"))
 
 
-def _checked(name: str, scenes) -> list[SceneSpec]:
+def _checked(name: str, scenes, study: bool) -> list[SceneSpec]:
     """A generator's output checked and re-indexed; a source without a location in
-    the scenario is reported at ``scene_generator``; the study coordinates default to
-    the first target's and the first interferer's directions."""
+    the scenario is reported at ``scene_generator``; under a ``study`` the scene's
+    study coordinates default to the first target's and the first interferer's
+    directions (its tables need them)."""
     if not isinstance(scenes, (list, tuple)) or not scenes:
         raise ValueError(f"generator {name!r} returned {type(scenes).__name__}, not a "
                          "non-empty list of SceneSpec")
@@ -249,11 +250,13 @@ def _checked(name: str, scenes) -> list[SceneSpec]:
         if s.label in labels:
             raise ValueError(f"generator {name!r}: two scenes are labelled {s.label!r}")
         labels.add(s.label)
-        t, i = s.targets[0], (s.interferers[0] if s.interferers else None)
+        t, i = s.targets[0], (s.interferers[0] if s.interferers and study else None)
+        if not study:
+            t = None
         out.append(dataclasses.replace(
             s, index=k,
             target_azimuth_deg=(s.target_azimuth_deg if s.target_azimuth_deg is not None
-                                else t.azimuth_deg),
+                                or t is None else t.azimuth_deg),
             interferer_azimuth_deg=(s.interferer_azimuth_deg
                                     if s.interferer_azimuth_deg is not None or i is None
                                     else i.azimuth_deg),
@@ -274,6 +277,9 @@ def expand_scenes(sc) -> list[SceneSpec]:
     gen = SCENE_GENERATORS[sc.generator_name]
     if gen.kind == "trials":           # trials are drawn by sim.batch, not expanded
         return []
-    if gen.name in ("grid", "sources"):
+    if gen.name == "grid":
         return gen.function(sc)
-    return _checked(gen.name, gen.function(sc, **sc.generator_params))
+    study = sc.study is not None
+    if gen.name == "sources":           # (the study's coordinates filled under a study)
+        return _checked(gen.name, gen.function(sc), study) if study else gen.function(sc)
+    return _checked(gen.name, gen.function(sc, **sc.generator_params), study)
