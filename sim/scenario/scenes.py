@@ -218,11 +218,11 @@ def grid_scenes(sc) -> list[SceneSpec]:
 
 
 add_generator(SceneGenerator(
-    "grid", lambda sc: grid_scenes(sc), section="study",
+    "grid", grid_scenes, section="study",
     description="the paper's grid (study section): target azimuths x interferer polar "
                 "angles x interferer azimuths, one target and one interferer per scene"))
 add_generator(SceneGenerator(
-    "sources", lambda sc: sources_scene(sc),
+    "sources", sources_scene,
     description="one scene of the scenario's sources (any number of talkers, any roles)"))
 
 
