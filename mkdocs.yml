@@ -36,7 +36,7 @@ nav:
   - Getting started: getting-started.md
   - Tutorial: tutorial.md
   - How-to guides:
-      - Plugins (methods, metrics, localisers, engines): howto/plugins.md
+      - Plugins (methods, metrics, localisers, engines, heads): howto/plugins.md
       - SOFA heads: howto/sofa.md
       - A positions file: howto/positions.md
       - The Dask batch: howto/batch.md

@@ -184,7 +184,13 @@ def test_defaults():
 def test_relative_sofa_path_resolves(tmp_path):
     (tmp_path / "heads").mkdir()
     sofa = tmp_path / "heads" / "kemar.sofa"
-    sofa.write_bytes(b"not read unless n_mics is given")
+    from sim.geometry import ring_grid
+    from sim.head.sofa import write_sofa
+    from sim.head.sphere import RigidSphereHead, nao_like_head
+
+    # read at load (its receivers counted): a real, small SOFA file
+    write_sofa(RigidSphereHead(mic_directions=nao_like_head().mic_directions[:2]), sofa,
+               ring_grid(90.0, 90.0), fs=16000, n_taps=32)
     d = _sources_dict()
     d["head"] = {"model": "sofa", "sofa_path": "heads/kemar.sofa",
                  "position_m": [2.8, 2.2, 1.2]}

@@ -1,5 +1,6 @@
-"""The head section of a scenario and its microphone mismatch: every head model (sphere,
-free field, SOFA, mesh) from one set of keys, checked at load.
+"""The head section of a scenario and its microphone mismatch: every registered head model
+(:data:`sim.head.registry.HEAD_MODELS`: sphere, free field, SOFA, mesh, a plugin's) from
+one set of keys, checked at load against what the model reads.
 
 Units: degrees in ``*_deg`` names, metres in ``*_m``; fs in Hz. The section forbids
 unknown keys (see ``scenarios/README.md``).
@@ -8,14 +9,15 @@ unknown keys (see ``scenarios/README.md``).
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic import Field, PrivateAttr, ValidationInfo, field_validator, model_validator
 
 from sim.geometry import Directions, rotation_matrix
-from sim.head.factory import HEAD_LAYOUTS, MODELS, SHIPPED_MESHES, make_head
+from sim.head.factory import HEAD_LAYOUTS, SHIPPED_MESHES
 from sim.head.measured import PLACEMENTS
+from sim.head.registry import HEAD_MODELS, HeadFacts, HeadOptionError
 from sim.scenario.errors import Problems, short
 from sim.scenario.fields import (
     DEFAULT_HEAD_RADIUS_M,
@@ -24,10 +26,20 @@ from sim.scenario.fields import (
     existing_file,
     finite,
     point,
-    sofa_receivers,
 )
 
 __all__ = ["MismatchConfig", "HeadConfig"]
+
+#: The section's keys that only some head models read (the rest every model may use).
+_MODEL_KEYS = ("layout", "positions_file", "mic_directions_deg", "placement", "sofa_path",
+               "sofa_interpolation", "mesh_path")
+#: Of those, the keys with a default: refused for a model only when not the default.
+_DEFAULTED = ("placement", "sofa_interpolation")
+#: The keys that name the microphones, the first given wins (its messages).
+_MICROPHONE_KEYS = ("positions_file", "layout", "mic_directions_deg")
+#: Section key -> builder option (:data:`sim.head.registry.OPTION_KEYS`), where they differ.
+_OPTION = {"mic_directions_deg": "mic_directions"}
+_KEY = {v: k for k, v in _OPTION.items()}
 
 
 class MismatchConfig(Section):
@@ -45,7 +57,11 @@ class HeadConfig(Section):
     fitted sphere, :mod:`sim.head.measured`), ``mic_directions_deg`` on ``radius_m``, or
     by default the invented ``nao_like`` layout on ``radius_m``."""
 
-    model: Literal[MODELS] = "sphere"
+    #: A head model of :data:`sim.head.registry.HEAD_MODELS` (the package's ``sphere``,
+    #: ``sofa``, ``freefield``, ``mesh``, or a plugin's).
+    model: str = "sphere"
+    #: The model's own parameters (a plugin model's; the package's take none).
+    params: dict[str, Any] | None = None
     layout: str | None = None
     positions_file: str | None = None
     placement: Literal[PLACEMENTS] = "project"
@@ -65,6 +81,7 @@ class HeadConfig(Section):
     roll_deg: float = Field(0.0, ge=-360, le=360)
     self_noise_snr_db: float | None = Field(None, ge=-60, le=200)
     mismatch: MismatchConfig | None = None
+    _facts: HeadFacts | None = PrivateAttr(default=None)
 
     @field_validator("radius_m", "design_distance_m", "yaw_deg", "pitch_deg", "roll_deg",
                      "self_noise_snr_db")
@@ -117,77 +134,92 @@ class HeadConfig(Section):
             raise Problems(problems)
         return [[float(a), float(t)] for a, t in v]
 
+    @field_validator("model")
+    @classmethod
+    def _model(cls, v):
+        if v not in HEAD_MODELS:
+            raise ValueError(f"must be a head model, one of {', '.join(HEAD_MODELS)} (got "
+                             f"{v!r}; a plugin's model needs its file under plugins:)")
+        return v
+
     @model_validator(mode="after")
     def _cross(self):
+        """The keys the model reads (:data:`sim.head.registry.HEAD_MODELS`), one source of
+        microphones, then the head's facts: its microphone count against ``n_mics``, its
+        radius (set here where ``radius_m`` is not given: the position checks then use
+        the head's real size, and a dumped and re-read scenario (the batch's draws)
+        names the same radius, so it builds the same head) against
+        ``design_distance_m``."""
+        entry = HEAD_MODELS[self.model]
         problems = []
-        if self.model != "mesh" and self.mesh_path is not None:
-            problems.append((("mesh_path",), f"only used with model 'mesh' (model is "
-                             f"{self.model!r})"))
-        if self.model == "mesh":
-            problems += self._mesh_problems()
-        elif self.model == "sofa":
-            if self.sofa_path is None:
-                problems.append((("sofa_path",), "required for model 'sofa'"))
-            for key in ("mic_directions_deg", "layout", "positions_file"):
-                if getattr(self, key) is not None:
-                    problems.append(((key,), f"a SOFA head defines its own microphones; "
-                                     f"remove {key}"))
-            if self.sofa_path is not None and self.n_mics is not None:
-                n = sofa_receivers(self.sofa_path)
-                if isinstance(n, str):
-                    problems.append((("sofa_path",), n))
-                elif n != self.n_mics:
-                    problems.append((("n_mics",), f"is {self.n_mics} but the SOFA file has "
-                                     f"{n} receivers"))
-        elif self.measured_layout is not None:
-            problems += self._measured_problems()
-        else:
-            if self.sofa_path is not None:
-                problems.append((("sofa_path",), f"only used with model 'sofa' (model is "
-                                 f"{self.model!r})"))
-            if self.layout is not None and self.mic_directions_deg is not None:
-                problems.append((("mic_directions_deg",), f"remove it: the microphones "
-                                 f"come from layout {self.layout!r}"))
-            if (self.design_distance_m is not None
-                    and self.design_distance_m <= self.radius_m):
-                problems.append((("design_distance_m",), f"must exceed radius_m = "
-                                 f"{self.radius_m:g} m (got {self.design_distance_m:g} m)"))
-            n = len(self.mic_directions_deg) if self.mic_directions_deg else 12
-            if self.n_mics is not None and self.n_mics != n:
-                what = ("mic_directions_deg lists" if self.mic_directions_deg
-                        else "the default layout has")
-                problems.append((("n_mics",), f"is {self.n_mics} but {what} {n} microphones"))
+        for key in _MODEL_KEYS:
+            option = _OPTION.get(key, key)
+            if option in entry.keys or getattr(self, key) is None:
+                continue
+            if key in _DEFAULTED and getattr(self, key) == type(self).model_fields[key].default:
+                continue                      # (a dumped scenario writes every default)
+            users = [n for n, e in HEAD_MODELS.items() if option in e.keys]
+            problems.append(((key,), f"only used with model{'s' if len(users) > 1 else ''}"
+                             f" {', '.join(map(repr, users))} (model is {self.model!r}); "
+                             "remove it"))
+        for option, hint in entry.required.items():
+            key = _KEY.get(option, option)
+            if getattr(self, key) is None:
+                problems.append(((key,), f"required for model {self.model!r}"
+                                 + (f" ({hint})" if hint else "")))
+        given = [k for k in _MICROPHONE_KEYS if getattr(self, k) is not None
+                 and _OPTION.get(k, k) in entry.keys]
+        for key in given[1:]:
+            source = (f"layout {self.layout!r}" if given[0] == "layout"
+                      and HEAD_LAYOUTS[self.layout] is None else given[0])
+            problems.append(((key,), f"remove it: the microphones come from {source}"))
+        if problems:
+            raise Problems(problems)
+        try:
+            facts = self._facts_of(entry)
+        except HeadOptionError as exc:
+            raise Problems([((_KEY.get(exc.key, exc.key),), str(exc).splitlines()[0])]) \
+                from None
+        except ValueError as exc:
+            raise Problems([(("model",), f"the {self.model} head cannot be built: "
+                             f"{str(exc).splitlines()[0]}")]) from None
+        self._facts = facts                    # a private attribute: allowed when frozen
+        if self.n_mics is not None and facts.n_mics is not None \
+                and self.n_mics != facts.n_mics:
+            source = given[0] if given else facts.source
+            problems.append((("n_mics",), f"is {self.n_mics} but {source} has "
+                             f"{facts.n_mics} microphones"))
+        if facts.radius_m is not None and "radius_m" not in self.model_fields_set:
+            object.__setattr__(self, "radius_m", facts.radius_m)   # frozen: set once, here
+        if ("design_distance_m" in entry.keys and self.design_distance_m is not None
+                and self.design_distance_m <= self.radius_m):
+            problems.append((("design_distance_m",), f"must exceed radius_m = "
+                             f"{self.radius_m:g} m (got {self.design_distance_m:g} m)"))
         if problems:
             raise Problems(problems)
         return self
 
-    def _mesh_problems(self) -> list:
-        """Model ``mesh``: the mesh and its microphones, built once (the mesh checked, the
-        microphones projected; no BEM solve). Without ``radius_m`` the field is set to
-        the mesh's bounding radius (the position checks then use the head's size)."""
-        if self.mesh_path is None:
-            return [(("mesh_path",), "required for model 'mesh' (a mesh file or one of "
-                     f"{', '.join(SHIPPED_MESHES)})")]
-        for key in ("sofa_path",):
-            if getattr(self, key) is not None:
-                return [((key,), "only used with model 'sofa'; remove it")]
-        given = [k for k in ("layout", "positions_file", "mic_directions_deg")
-                 if getattr(self, k) is not None]
-        if len(given) > 1:
-            return [((given[1],), f"remove it: the microphones come from {given[0]}")]
-        try:
-            head = make_head(**self.head_options())
-        except ValueError as exc:
-            field = "mesh_path" if "mesh" in str(exc).split(":")[0] else (
-                given[0] if given else "mesh_path")
-            return [((field,), str(exc).splitlines()[0])]
-        problems = []
-        if self.n_mics is not None and self.n_mics != head.n_mics:
-            problems.append((("n_mics",), f"is {self.n_mics} but the mesh head has "
-                             f"{head.n_mics} microphones"))
-        if "radius_m" not in self.model_fields_set:
-            object.__setattr__(self, "radius_m", head.radius)   # frozen: set once, here
-        return problems
+    def _facts_of(self, entry) -> HeadFacts:
+        """The model's probe, or the head built once (file read, sphere fitted, mesh
+        checked and microphones projected; no transfer function computed)."""
+        options = self.head_options()
+        params = options.pop("params")
+        options.pop("model")
+        if entry.probe is not None:
+            return entry.call(entry.probe, options, None, params)
+        head = entry.call(entry.build, options, None, params)
+        radius = getattr(head, "radius", None)
+        if radius is None:
+            radius = float(np.max(np.linalg.norm(head.mic_positions_m, axis=1)))
+        return HeadFacts(int(head.n_mics), float(radius), f"the {self.model} head")
+
+    @property
+    def mic_count(self) -> int | None:
+        """The head's microphone count as known at load (None: not known without
+        building it)."""
+        if self.n_mics is not None:
+            return int(self.n_mics)
+        return self._facts.n_mics if self._facts is not None else None
 
     @property
     def measured_layout(self) -> str | None:
@@ -199,45 +231,18 @@ class HeadConfig(Section):
             return "layout"
         return None
 
-    def _measured_problems(self) -> list:
-        """Conflicting keys, and the head built once (file read, sphere fitted).
-
-        Without ``radius_m`` the field is set to the fitted sphere's radius: the
-        position checks then use the head's real size, and a dumped and re-read scenario
-        (the batch's draws) names the same radius explicitly, so it builds the same head.
-        """
-        problems = []
-        for key in ("sofa_path", "mic_directions_deg", "layout"):
-            if key != self.measured_layout and getattr(self, key) is not None:
-                problems.append(((key,), f"remove it: the microphones come from "
-                                 f"{self.measured_layout}"))
-        if problems:
-            return problems
-        try:
-            head = make_head(**dict(self.head_options(), model="sphere"))  # its radius
-        except ValueError as exc:
-            return [((self.measured_layout,), str(exc).splitlines()[0])]
-        if self.n_mics is not None and self.n_mics != head.n_mics:
-            problems.append((("n_mics",), f"is {self.n_mics} but {self.measured_layout} has "
-                             f"{head.n_mics} microphones"))
-        if "radius_m" not in self.model_fields_set:
-            object.__setattr__(self, "radius_m", head.radius)   # frozen: set once, here
-        return problems
-
     def head_options(self) -> dict:
         """The keyword arguments of :func:`sim.head.factory.make_head` (without ``fs``).
 
-        ``radius_m`` goes to a measured layout only when the scenario gives it (it then
-        replaces the fitted radius)."""
-        radius = self.radius_m
-        if ((self.measured_layout is not None or self.model == "mesh")
-                and "radius_m" not in self.model_fields_set):
-            radius = None
+        ``radius_m`` only where the scenario gives it (a measured layout's then replaces
+        the fitted radius; otherwise the model's own default)."""
+        radius = self.radius_m if "radius_m" in self.model_fields_set else None
         return dict(model=self.model, layout=self.layout, positions_file=self.positions_file,
                     placement=self.placement, radius_m=radius,
                     mic_directions=self.mic_directions,
                     design_distance_m=self.design_distance_m, sofa_path=self.sofa_path,
-                    sofa_interpolation=self.sofa_interpolation, mesh_path=self.mesh_path)
+                    sofa_interpolation=self.sofa_interpolation, mesh_path=self.mesh_path,
+                    params=dict(self.params) if self.params else None)
 
     @property
     def rotation(self) -> np.ndarray:

@@ -20,23 +20,9 @@ __all__ = ["localization_problems", "steering_problems", "head_mic_count", "head
 
 def head_mic_count(head) -> int | None:
     """The number of microphones of a scenario's ``head`` section (None where it cannot
-    be known without the problems reported elsewhere)."""
-    from sim.head.factory import make_head
-    from sim.scenario.fields import sofa_receivers
-
-    if head.n_mics is not None:
-        return int(head.n_mics)
-    if head.model == "sofa":
-        n = sofa_receivers(head.sofa_path) if head.sofa_path else None
-        return n if isinstance(n, int) else None
-    if head.measured_layout is not None:
-        try:
-            return int(make_head(**dict(head.head_options(), model="sphere")).n_mics)
-        except ValueError:
-            return None                       # reported by the head section
-    if head.mic_directions_deg:
-        return len(head.mic_directions_deg)
-    return 12                                 # the built-in nao_like layout
+    be known without the problems reported elsewhere): its ``n_mics``, else what the
+    head model told at load (:attr:`sim.scenario.head.HeadConfig.mic_count`)."""
+    return head.mic_count
 
 
 def _angle_moves(v) -> bool:

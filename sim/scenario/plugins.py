@@ -1,5 +1,5 @@
 """User plugins: Python files or modules that register their own beamformers, metrics,
-localisers and room engines.
+localisers, room engines and head models (``@sim.head.register_head_model``).
 
 A scenario lists them under the top-level key ``plugins:`` (a path to a ``.py`` file,
 relative to the scenario, or an importable module name). Importing a plugin runs its
@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from beamforming.registry import METHODS
+from sim.head.registry import HEAD_MODELS
 from sim.localize.registry import LOCALIZERS
 from sim.metrics.registry import METRICS
 from sim.room.engines import ENGINES
@@ -35,7 +36,7 @@ __all__ = ["import_plugins", "resolve_plugin", "is_plugin_path", "PluginWarning"
 _IMPORTED: dict[str, str] = {}
 #: Every registry a plugin may extend (a failed import is rolled back in each).
 REGISTRIES = {"methods": METHODS, "metrics": METRICS, "localizers": LOCALIZERS,
-              "engines": ENGINES}
+              "engines": ENGINES, "head_models": HEAD_MODELS}
 
 
 class PluginWarning(UserWarning):
@@ -142,5 +143,6 @@ def import_plugins(specs: Sequence[str], *, source: str = "<plugins>",
             warnings.warn_explicit(
                 f"{source}: plugins: plugin {spec!r} registered nothing (decorate its "
                 "functions with @beamforming.register, @sim.metrics.register_metric, "
-                "@sim.localize.register_localizer or @sim.room.register_engine, or remove "
+                "@sim.localize.register_localizer, @sim.room.register_engine or "
+                "@sim.head.register_head_model, or remove "
                 "it from plugins:)", PluginWarning, spec, 0)

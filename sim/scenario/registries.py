@@ -3,8 +3,9 @@
 A scenario names beamformer methods (``beamformer.methods``,
 :data:`beamforming.METHODS`), metrics (``metrics``, :data:`sim.metrics.METRICS`),
 localisers (``localization.methods``, ``study.steering_method``,
-``motion.follow_method``, :data:`sim.localize.LOCALIZERS`) and a room engine
-(``room.engine``, :data:`sim.room.ENGINES`); each is checked against its registry when
+``motion.follow_method``, :data:`sim.localize.LOCALIZERS`), a room engine
+(``room.engine``, :data:`sim.room.ENGINES`) and a head model (``head.model``,
+:data:`sim.head.HEAD_MODELS`); each is checked against its registry when
 the scenario loads, after its ``plugins:`` are imported. ``python -m sim.run --list
 [SCENARIO]`` prints :func:`registries_text`: every registered name with its description,
 and for a scenario the effective parameters of each listed method (the section values
@@ -15,11 +16,15 @@ and own entries that replace a method's defaults are marked,
 from __future__ import annotations
 
 from beamforming.registry import METHODS, describe_params
+from sim.head.registry import HEAD_MODELS
 from sim.localize.registry import LOCALIZERS
 from sim.metrics.registry import METRICS, RESERVED
 from sim.room.engines import ENGINES
 
 __all__ = ["registries_text"]
+
+
+_KEY = {"mic_directions": "mic_directions_deg"}   # builder option -> head-section key
 
 
 def _engine_traits(e) -> str:
@@ -52,6 +57,10 @@ def registries_text(scenario=None) -> str:
     lines.append("room engines (room.engine):")
     lines += [f"  {name} ({_engine_traits(e)}): {e.description}"
               for name, e in ENGINES.items()]
+    lines.append("head models (head.model; own parameters in head.params):")
+    lines += [f"  {name}: {h.description}; reads {', '.join(_KEY.get(k, k) for k in h.keys)}"
+              + (f"; params {', '.join(f'{p}={v!r}' for p, v in h.params.items())}"
+                 if h.params else "") for name, h in HEAD_MODELS.items()]
     if scenario is not None:
         where = scenario.path or scenario.name
         lines.append(f"{where}: the methods' effective parameters (lowest first: the "
@@ -59,7 +68,7 @@ def registries_text(scenario=None) -> str:
                      "method's own entry):")
         lines += [f"  {line}" for line in scenario.beamformer.describe().splitlines()]
         lines.append(f"  metrics: {', '.join(scenario.metrics)}; room engine: "
-                     f"{scenario.room.engine}")
+                     f"{scenario.room.engine}; head model: {scenario.head.model}")
         if scenario.plugins:
             lines.append(f"  plugins: {', '.join(scenario.plugins)}")
     return "\n".join(lines)
