@@ -49,11 +49,11 @@ from sim.evaluate.scenes import (  # noqa: E402
 )
 from sim.evaluate.scorer import MetricScorer  # noqa: E402
 from sim.evaluate.scoring import render  # noqa: E402
-from sim.study.engine import _setup, fixed_designs, study_rirs  # noqa: E402
+from sim.study.engine import fixed_designs, study_rirs, study_setup  # noqa: E402
 
 
 def _inputs(scenario, quick, workers):
-    setup = _setup(scenario, quick, None, workers, None, None)
+    setup = study_setup(scenario, quick, None, workers, None, None)
     plan = setup.plan
     rirs = study_rirs(setup)
     dry = dry_signals(plan)

@@ -440,6 +440,7 @@ def test_example_plugin_localiser_steers_the_estimated_study(tmp_path, clean_reg
     ``study.steering: estimated`` as srp_phat does: one row per scene in the DOA table
     with method steered_power, the target found within about a grid step (measured
     4.8 deg; 64-ms votes, each weighing 1)."""
+    from sim.evaluate.plan import dry_signals
     from sim.evaluate.steering import estimated_looks
     from sim.study import engine
 
@@ -453,9 +454,9 @@ def test_example_plugin_localiser_steers_the_estimated_study(tmp_path, clean_reg
     p = tmp_path / "s.yaml"
     p.write_text(yaml.safe_dump(d))
     sc = load_scenario(p)
-    setup = engine._setup(sc, True, tmp_path / "c", 1, None, None)
+    setup = engine.study_setup(sc, True, tmp_path / "c", 1, None, None)
     looks, doa = estimated_looks(setup.plan, setup.head, engine.study_rirs(setup),
-                                 engine.dry_signals(setup.plan), sc.study, 5.0)
+                                 dry_signals(setup.plan), sc.study, 5.0)
     assert list(doa.method) == ["steered_power"]
     assert (doa.error_deg < 7.5).all(), doa.error_deg
 

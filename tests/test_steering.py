@@ -9,11 +9,12 @@ import pandas as pd
 import pytest
 import yaml
 
+from sim.evaluate.plan import dry_signals
 from sim.evaluate.steering import DOA_COLUMNS, estimated_looks, rounded_look
 from sim.geometry import Directions
 from sim.localize.estimate import FrameEstimates
 from sim.scenario import ScenarioError, load_scenario
-from sim.study import engine, follow
+from sim.study import engine, follow, stages
 from sim.study.engine import run_study
 from sim.study.steering_report import paired_differences
 
@@ -52,7 +53,7 @@ def test_exact_estimate_steers_as_the_oracle(tmp_path, monkeypatch):
                                                  "interferer_azimuth_deg":
                                                      s.interferer_azimuth_deg}
              for s in plan.scenes])
-    monkeypatch.setattr(engine, "estimated_looks", exact)
+    monkeypatch.setattr(stages, "estimated_looks", exact)
     out = tmp_path / "out"
     r = run_study(_study(tmp_path), quick=True, progress=False, cache=tmp_path / "c",
                   workers=1, out_dir=out)
@@ -81,7 +82,7 @@ def test_scenes_of_one_target_with_different_looks_each_use_their_own(tmp_path,
         s0, s1 = plan.scenes
         off = Directions.from_degrees([s0.look.azimuth_deg[0] + 40.0], [90.0])
         return {s0.index: off, s1.index: s1.look}, None
-    monkeypatch.setattr(engine, "estimated_looks", looks)
+    monkeypatch.setattr(stages, "estimated_looks", looks)
     r = run_study(_study(tmp_path), quick=True, progress=False, cache=tmp_path / "c",
                   workers=1)
     o, e = (r.scenes[r.scenes.steering == m] for m in ("oracle", "estimated"))
@@ -95,9 +96,9 @@ def test_estimated_looks_find_the_target_in_the_mixture(tmp_path):
     the mixture (srp_phat, 64 ms votes) within 3 deg (measured 0.5-1.5 deg), the look
     its rounding to 0.5 deg."""
     sc = load_scenario(_study(tmp_path))
-    setup = engine._setup(sc, True, tmp_path / "c", 1, None, None)
+    setup = engine.study_setup(sc, True, tmp_path / "c", 1, None, None)
     rirs = engine.study_rirs(setup)
-    dry = engine.dry_signals(setup.plan)
+    dry = dry_signals(setup.plan)
     looks, doa = estimated_looks(setup.plan, setup.head, rirs, dry, sc.study, 5.0)
     assert list(doa.columns) == list(DOA_COLUMNS) and len(doa) == 2
     assert (doa.error_deg < 3.0).all(), doa.error_deg
@@ -392,9 +393,9 @@ def test_role_swap_leaves_every_truthless_look_unchanged(tmp_path):
     1.5 s of mixture, srp_phat 64 ms votes, the count estimated. (Two copies of one
     signal are coherent sources, so a detection need not sit on either talker.)"""
     sc = load_scenario(_study(tmp_path, interferer_azimuths_deg=[165]))
-    setup = engine._setup(sc, True, tmp_path / "c", 1, None, None)
+    setup = engine.study_setup(sc, True, tmp_path / "c", 1, None, None)
     rirs = engine.study_rirs(setup)
-    dry = engine.dry_signals(setup.plan)
+    dry = dry_signals(setup.plan)
     same = dict.fromkeys(dry, dry[setup.plan.scenes[0].target])
     plan, swapped = setup.plan, _swapped(setup.plan)
     looks = {}

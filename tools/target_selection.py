@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from sim.cli import Parser, run_cli
+from sim.evaluate.plan import dry_signals
 from sim.evaluate.scene_designs import scene_noise_stds
 from sim.evaluate.steering import scene_mixture, selected_role, wake_segment
 from sim.geometry import Directions, sphere_grid
@@ -56,7 +57,7 @@ def _parser() -> Parser:
 def _rows(setup, study, out: Path, stride: int) -> list[dict]:
     plan, head = setup.plan, setup.head
     rirs = engine.study_rirs(setup)
-    dry = engine.dry_signals(plan)
+    dry = dry_signals(plan)
     n_avail = len(next(iter(dry.values())))
     n = min(n_avail, int(round(study.steering_duration_s * plan.fs)))
     n_wake = min(n_avail, int(round(study.wake_s * plan.fs)))
@@ -97,7 +98,7 @@ def _main(argv=None) -> int:
         sc = sc.model_copy(update={"study": sc.study.model_copy(
             update={"interferer_level_db": args.interferer_level_db})})
     wanted = None if args.scenes is None else set(args.scenes)
-    setup = engine._setup(sc, args.quick, None, 1,
+    setup = engine.study_setup(sc, args.quick, None, 1,
                           None if wanted is None else (lambda s: s.index in wanted), None)
     if args.stride < 1:
         raise ValueError(f"--stride must be >= 1, got {args.stride}")

@@ -1,6 +1,8 @@
 """The two-speaker study (``python -m sim.run``) and its report.
 
-Modules: :mod:`~sim.study.engine` (:func:`run_study`, on :mod:`sim.evaluate`),
+Modules: :mod:`~sim.study.engine` (:func:`run_study`, on :mod:`sim.evaluate`; its
+stages :mod:`~sim.study.stages`, tables :mod:`~sim.study.run_tables`, result
+:mod:`~sim.study.result`),
 :mod:`~sim.study.motion` (the moving-head study), :mod:`~sim.study.claims` and
 :mod:`~sim.study.report` (the report files), :mod:`~sim.study.page` (the listening page
 ``index.html``, written by :mod:`~sim.study.page_writer`). What scores a scene (the
