@@ -51,7 +51,7 @@ from beamforming.beamformer import design_grid
 from beamforming.desired import desired_response
 from beamforming.rlsfi import design_rlsfi
 from sim.cache import code_fingerprint
-from sim.checks import check_freqs
+from sim.checks import check_freqs, unique_colour
 from sim.geometry import Directions
 
 __all__ = ["METHODS", "Method", "register", "design_weights", "method_params",
@@ -188,18 +188,7 @@ def _colour_for(name: str, colour: str | None) -> str:
     """``colour`` if no channel has it yet, else a ValueError; without one, a spare."""
     taken = {m.colour.lower(): m.name for m in METHODS.values()}
     taken[INPUT_COLOUR] = "input"
-    if colour is None:
-        free = [c for c in SPARE_COLOURS if c not in taken]
-        if not free:
-            raise ValueError(f"no spare colour left for method {name!r}: pass colour=...")
-        return free[0]
-    if not isinstance(colour, str) or not colour:
-        raise ValueError(f"colour of {name!r} must be a matplotlib colour name, got "
-                         f"{colour!r}")
-    if colour.lower() in taken:
-        raise ValueError(f"colour {colour!r} of method {name!r} is already the colour of "
-                         f"{taken[colour.lower()]!r}; pass another")
-    return colour
+    return unique_colour(colour, taken, SPARE_COLOURS, f"method {name!r}")
 
 
 def method_code_hash(name: str) -> str:

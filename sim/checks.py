@@ -11,7 +11,7 @@ import numbers
 import numpy as np
 
 __all__ = ["positive_number", "sampling_rate", "check_freqs", "writable_dir", "available_memory",
-           "check_memory", "output_dir", "output_dir_problem"]
+           "check_memory", "output_dir", "output_dir_problem", "unique_colour"]
 
 
 def positive_number(value, name: str, unit: str = "") -> float:
@@ -164,3 +164,39 @@ def check_memory(nbytes: float, what: str, fix: str) -> None:
     if avail is not None and nbytes > avail:
         raise ValueError(f"{what} needs about {nbytes / 2 ** 30:.1f} GiB of memory, more "
                          f"than the {avail / 2 ** 30:.1f} GiB available; {fix}")
+
+
+def unique_colour(colour, taken: dict, spares, what: str) -> str:
+    """The colour of a registry entry, one per entry across its figures (the method and
+    localiser registries pick theirs here).
+
+    Parameters
+    ----------
+    colour : str or None
+        The colour asked for (a matplotlib colour name); None: the first of ``spares``
+        not taken.
+    taken : dict
+        ``{colour in lower case: the entry that has it}``.
+    spares : sequence of str
+        The colours given, in order, to entries registered without one.
+    what : str
+        The entry in the messages (``"method 'das'"``).
+
+    Raises
+    ------
+    ValueError
+        One line naming ``what``: no spare colour left, a colour that is no non-empty
+        string, or one another entry has.
+    """
+    if colour is None:
+        free = [c for c in spares if c.lower() not in taken]
+        if not free:
+            raise ValueError(f"no spare colour left for {what}: pass colour=...")
+        return free[0]
+    if not isinstance(colour, str) or not colour:
+        raise ValueError(f"colour of {what} must be a matplotlib colour name, got "
+                         f"{colour!r}")
+    if colour.lower() in taken:
+        raise ValueError(f"colour {colour!r} of {what} is already the colour of "
+                         f"{taken[colour.lower()]!r}; pass another")
+    return colour

@@ -28,3 +28,20 @@ def test_unknown_method_names_the_map():
 def test_study_reexports_the_same_map():
     from sim.evaluate import tables
     assert tables.METHOD_COLOURS is METHOD_COLOURS
+
+
+def test_one_colour_picker_for_methods_and_localisers():
+    """Both registries pick through sim.checks.unique_colour: a spare where none is
+    asked for, one line naming the entry where the colour is taken or no colour."""
+    from sim.checks import unique_colour
+
+    taken = {"tab:blue": "rlsfi_1d"}
+    assert unique_colour(None, taken, ("tab:blue", "gold"), "method 'x'") == "gold"
+    assert unique_colour("Navy", taken, (), "method 'x'") == "Navy"
+    with pytest.raises(ValueError, match=r"^colour 'TAB:BLUE' of localiser 'x' is already "
+                                         r"the colour of 'rlsfi_1d'; pass another$"):
+        unique_colour("TAB:BLUE", taken, (), "localiser 'x'")
+    with pytest.raises(ValueError, match="no spare colour left for method 'x'"):
+        unique_colour(None, taken, ("tab:blue",), "method 'x'")
+    with pytest.raises(ValueError, match="must be a matplotlib colour name, got 3"):
+        unique_colour(3, taken, (), "method 'x'")

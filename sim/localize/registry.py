@@ -35,6 +35,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+from sim.checks import unique_colour
+
 __all__ = ["LOCALIZERS", "Localizer", "register_localizer", "SPARE_COLOURS"]
 
 #: Colours given, in this order, to localisers registered without one (the first not
@@ -115,15 +117,4 @@ def register_localizer(name: str, *, description: str, colour: str | None = None
 
 def _colour_for(name: str, colour: str | None) -> str:
     taken = {x.colour.lower(): x.name for x in LOCALIZERS.values()}
-    if colour is None:
-        free = [c for c in SPARE_COLOURS if c not in taken]
-        if not free:
-            raise ValueError(f"no spare colour left for localiser {name!r}: pass colour=...")
-        return free[0]
-    if not isinstance(colour, str) or not colour:
-        raise ValueError(f"colour of localiser {name!r} must be a matplotlib colour name, "
-                         f"got {colour!r}")
-    if colour.lower() in taken:
-        raise ValueError(f"colour {colour!r} of localiser {name!r} is already the colour of "
-                         f"{taken[colour.lower()]!r}; pass another")
-    return colour
+    return unique_colour(colour, taken, SPARE_COLOURS, f"localiser {name!r}")
