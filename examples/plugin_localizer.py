@@ -4,7 +4,7 @@ the package's own decorator.
 List it in a scenario (``plugins: [plugin_localizer.py]``, relative to the scenario
 file) and every runner knows its name: ``steered_power`` under
 ``localization.methods`` (``python -m sim.localize tasks`` writes its rows beside
-``srp_phat``'s), as ``study.steering_method`` (``study.steering: estimated``) or as
+``srp_phat``'s), as ``study.look_method`` (``study.looks: estimated``) or as
 ``motion.follow_method``. See ``examples/plugin_tasks.yaml`` and ``scenarios/README.md``.
 
 ``steered_power`` is the conventional (Bartlett, delay-and-sum) steered response power

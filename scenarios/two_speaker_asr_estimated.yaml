@@ -1,8 +1,8 @@
 # The ASR study of two_speaker_asr.yaml steered from estimates: every scene's beamformers
 # are designed towards the target direction localised from the scene's own mixture
-# (sim.evaluate.steering, as in two_speaker_estimated.yaml), beside the oracle, and the
-# recogniser scores both: asr.csv (column `steering`), asr_steering_differences.csv and
-# steering.md (keyword accuracy, estimated - oracle, scene-paired)
+# (sim.evaluate.looks, as in two_speaker_estimated.yaml), beside the oracle, and the
+# recogniser scores both: asr.csv (column `look`), asr_look_differences.csv and
+# looks.md (keyword accuracy, estimated - oracle, scene-paired)
 # (python -m sim.run scenarios/two_speaker_asr_estimated.yaml --quick).
 # Otherwise:
 # The two-speaker study of two_speaker.yaml with speech recognition: the metric 'asr'
@@ -70,16 +70,16 @@ study:
   target_level_db: 0.0       # equal power at the source
   interferer_level_db: 0.0
   # 7 target azimuths x 2 interferer heights x 6 interferer azimuths = 84 scenes.
-  # One run of the grid (two_speaker_asr.yaml has three): each steering recognises
+  # One run of the grid (two_speaker_asr.yaml has three): each look's run recognises
   # every scene and each repetition localises all 84 mixtures again, so three would
   # triple a run of about 15 min on two shared cores. The oracle-estimated difference is
   # paired by scene; asr.csv keeps its Wilson intervals.
   repetitions: 1
   reference: image     # fwSegSNR / SI-SDR reference: the target's image in the channel
-  steering: [oracle, estimated]   # oracle: the true direction; estimated: localised
-  steering_method: srp_phat       # sim.localize.estimate.METHODS
-  steering_duration_s: 4.0        # the first 4 s of each scene's 12-channel mixture
-  steering_vote_frame_s: 0.064    # modes of 64 ms frame votes (null: one spectrum)
+  looks: [oracle, estimated]      # oracle: the true direction; estimated: localised
+  look_method: srp_phat           # sim.localize.estimate.METHODS
+  look_duration_s: 4.0            # the first 4 s of each scene's 12-channel mixture
+  look_vote_frame_s: 0.064        # modes of 64 ms frame votes (null: one spectrum)
 
 beamformer:
   methods: [rlsfi_1d, rlsfi_2d]  # beamforming.METHODS; 1-D: ring grid, 2-D: sphere grid

@@ -1,7 +1,7 @@
 # The two-speaker study steered from estimates: every scene's beamformers
 # are designed towards the target direction localised from the scene's own mixture
-# (sim.evaluate.steering), beside the oracle (the true direction), side by side in
-# fwsegsnr.csv (column `steering`), with doa_errors.csv and steering.md.
+# (sim.evaluate.looks), beside the oracle (the true direction), side by side in
+# fwsegsnr.csv (column `look`), with doa_errors.csv and looks.md.
 # Otherwise the study of two_speaker.yaml:
 # The two-speaker study (Barfuss et al., HSCMA 2017): a 12-microphone robot head in a
 # reverberant lab room, one target talker and one interfering talker, RLSFI beamformers
@@ -64,10 +64,10 @@ study:
   target_level_db: 0.0       # equal power at the source
   interferer_level_db: 0.0
   # 7 target azimuths x 2 interferer heights x 6 interferer azimuths = 84 scenes.
-  steering: [oracle, estimated]   # oracle: the true direction; estimated: localised
-  steering_method: srp_phat       # sim.localize.estimate.METHODS
-  steering_duration_s: 4.0        # the first 4 s of each scene's 12-channel mixture
-  steering_vote_frame_s: 0.064    # modes of 64 ms frame votes (null: one spectrum)
+  looks: [oracle, estimated]      # oracle: the true direction; estimated: localised
+  look_method: srp_phat           # sim.localize.estimate.METHODS
+  look_duration_s: 4.0            # the first 4 s of each scene's 12-channel mixture
+  look_vote_frame_s: 0.064        # modes of 64 ms frame votes (null: one spectrum)
 
 beamformer:
   methods: [rlsfi_1d, rlsfi_2d]  # beamforming.METHODS; 1-D: ring grid, 2-D: sphere grid

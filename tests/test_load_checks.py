@@ -138,17 +138,17 @@ ESTIMATED["head"]["layout"] = "nao_like"
 
 
 @pytest.mark.parametrize("study, where", [
-    ({"steering_vote_frame_s": 0.001}, r"study\.steering_vote_frame_s: 0\.001 s is shorter "
+    ({"look_vote_frame_s": 0.001}, r"study\.look_vote_frame_s: 0\.001 s is shorter "
      r"than one STFT frame of the localiser \(512 samples = 0\.032 s"),
-    ({"steering_duration_s": 0.01, "steering_vote_frame_s": None, "n_sources": "known"},
-     r"study\.steering_duration_s: 0\.01 s is shorter than one STFT frame"),
-    ({"steering_duration_s": 0.5, "steering_vote_frame_s": 0.8},
-     r"study\.steering_vote_frame_s: 0\.8 s is longer than the localised stretch"),
+    ({"look_duration_s": 0.01, "look_vote_frame_s": None, "n_sources": "known"},
+     r"study\.look_duration_s: 0\.01 s is shorter than one STFT frame"),
+    ({"look_duration_s": 0.5, "look_vote_frame_s": 0.8},
+     r"study\.look_vote_frame_s: 0\.8 s is longer than the localised stretch"),
 ])
 def test_estimated_steering_is_checked_at_load(study, where):
     d = copy.deepcopy(ESTIMATED)
     d["study"].update(study)
     with pytest.raises(ScenarioError, match=where):
         parse_scenario(d)
-    d["study"]["steering"] = ["oracle"]            # not localised: nothing to check
+    d["study"]["looks"] = ["oracle"]            # not localised: nothing to check
     parse_scenario(d)

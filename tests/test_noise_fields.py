@@ -214,11 +214,11 @@ def test_localise_three_talkers_in_babble(tmp_path):
     assert list(t[errs].columns) == errs and np.isfinite(t[errs].to_numpy()).all()
 
 
-@pytest.mark.parametrize("key", ["motion", "robustness", "study.steering"])
+@pytest.mark.parametrize("key", ["motion", "robustness", "study.looks"])
 def test_noise_refused_where_it_is_not_rendered(key):
     d = _three()
-    if key == "study.steering":
-        d["study"]["steering"] = ["oracle", "estimated"]
+    if key == "study.looks":
+        d["study"]["looks"] = ["oracle", "estimated"]
     elif key == "robustness":
         d["robustness"] = {"wng_db": [-20], "levels": [{"name": "nominal"}]}
     else:

@@ -436,12 +436,12 @@ def test_example_plugin_localiser_in_the_tasks_runner(tmp_path, clean_registries
 
 
 def test_example_plugin_localiser_steers_the_estimated_study(tmp_path, clean_registries):
-    """``study.steering_method: steered_power`` (the example plugin) steers
-    ``study.steering: estimated`` as srp_phat does: one row per scene in the DOA table
+    """``study.look_method: steered_power`` (the example plugin) steers
+    ``study.looks: estimated`` as srp_phat does: one row per scene in the DOA table
     with method steered_power, the target found within about a grid step (measured
     4.8 deg; 64-ms votes, each weighing 1)."""
+    from sim.evaluate.looks import estimated_looks
     from sim.evaluate.plan import dry_signals
-    from sim.evaluate.steering import estimated_looks
     from sim.study import engine
 
     d = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" /
@@ -449,8 +449,8 @@ def test_example_plugin_localiser_steers_the_estimated_study(tmp_path, clean_reg
     d["plugins"] = [str(EXAMPLE_TASKS.parent / "plugin_localizer.py")]
     d["speech"]["quick_duration_s"] = 1.5
     d["study"].update({"target_azimuths_deg": [90], "interferer_azimuths_deg": [165],
-                       "interferer_theta_deg": [90.0], "steering_duration_s": 1.5,
-                       "steering_method": "steered_power"})
+                       "interferer_theta_deg": [90.0], "look_duration_s": 1.5,
+                       "look_method": "steered_power"})
     p = tmp_path / "s.yaml"
     p.write_text(yaml.safe_dump(d))
     sc = load_scenario(p)

@@ -69,7 +69,7 @@ def test_polynomial_steering_is_an_attribute_not_a_name(restore_methods, tmp_pat
     import yaml
 
     from sim.scenario import ScenarioError, parse_scenario
-    from sim.study.follow import follow_mode
+    from sim.study.follow import follow_steering
 
     assert beamforming.polynomial_method_names() == ("rlsfip_1d", "rlsfip_2d")
     beamforming.register("rlsfip_lookalike", colour="black")(_zeros)
@@ -77,8 +77,8 @@ def test_polynomial_steering_is_an_attribute_not_a_name(restore_methods, tmp_pat
                          polynomial=METHODS["rlsfip_1d"].polynomial)(_zeros)
     assert not METHODS["rlsfip_lookalike"].is_polynomial
     assert METHODS["my_steerable"].is_polynomial
-    assert follow_mode("rlsfip_lookalike") == "bank"
-    assert follow_mode("my_steerable") == "polynomial"
+    assert follow_steering("rlsfip_lookalike") == "bank"
+    assert follow_steering("my_steerable") == "polynomial"
     with pytest.raises(ValueError, match=r"'rlsfip_lookalike' is not polynomial; pass one "
                                          r"of rlsfip_1d, rlsfip_2d, my_steerable"):
         beamforming.polynomial_design("rlsfip_lookalike", None, None, None)

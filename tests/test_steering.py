@@ -1,5 +1,5 @@
-"""Closed-loop steering: the static study's ``study.steering``
-(oracle / estimated, :mod:`sim.evaluate.steering`) and the moving study's
+"""Closed-loop steering: the static study's ``study.looks``
+(oracle / estimated, :mod:`sim.evaluate.looks`) and the moving study's
 ``follow_estimate`` (:mod:`sim.study.follow`)."""
 
 from pathlib import Path
@@ -9,14 +9,14 @@ import pandas as pd
 import pytest
 import yaml
 
+from sim.evaluate.looks import DOA_COLUMNS, estimated_looks, rounded_look
 from sim.evaluate.plan import dry_signals
-from sim.evaluate.steering import DOA_COLUMNS, estimated_looks, rounded_look
 from sim.geometry import Directions
 from sim.localize.estimate import FrameEstimates
 from sim.scenario import ScenarioError, load_scenario
 from sim.study import engine, follow, stages
 from sim.study.engine import run_study
-from sim.study.steering_report import paired_differences
+from sim.study.looks_report import paired_differences
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -25,7 +25,7 @@ def _study(tmp_path, **study):
     d = yaml.safe_load((ROOT / "scenarios" / "two_speaker_estimated.yaml").read_text())
     d["speech"]["quick_duration_s"] = 1.5
     d["study"].update({"target_azimuths_deg": [90], "interferer_azimuths_deg": [45, 165],
-                       "interferer_theta_deg": [90.0], "steering_duration_s": 1.5, **study})
+                       "interferer_theta_deg": [90.0], "look_duration_s": 1.5, **study})
     p = tmp_path / "s.yaml"
     p.write_text(yaml.safe_dump(d))
     return p
@@ -40,7 +40,7 @@ def test_rounded_look_rounds_both_angles():
 
 def test_exact_estimate_steers_as_the_oracle(tmp_path, monkeypatch):
     """With the estimate replaced by the truth, the estimated rows equal the oracle's;
-    the scene table and fwsegsnr.csv carry the steering column."""
+    the scene table and fwsegsnr.csv carry the look column."""
     def exact(plan, head, rirs, dry, study, step, noise_stds=None):
         looks = {s.index: s.look for s in plan.scenes}
         return looks, pd.DataFrame(
@@ -57,19 +57,19 @@ def test_exact_estimate_steers_as_the_oracle(tmp_path, monkeypatch):
     out = tmp_path / "out"
     r = run_study(_study(tmp_path), quick=True, progress=False, cache=tmp_path / "c",
                   workers=1, out_dir=out)
-    assert list(r.scenes.steering) == ["oracle"] * 2 + ["estimated"] * 2
+    assert list(r.scenes.look) == ["oracle"] * 2 + ["estimated"] * 2
     cols = [c for c in r.scenes.columns if c.endswith("_db")]
-    o, e = (r.scenes[r.scenes.steering == m][cols].to_numpy() for m in ("oracle", "estimated"))
+    o, e = (r.scenes[r.scenes.look == m][cols].to_numpy() for m in ("oracle", "estimated"))
     assert np.allclose(o, e, rtol=0, atol=1e-9)
     d = paired_differences(r.scenes, r.plan.methods)
     assert np.allclose(d.difference_db, 0.0, atol=1e-9)
     fw = pd.read_csv(out / "fwsegsnr.csv")
-    assert fw.columns[0] == "steering" and set(fw.steering) == {"oracle", "estimated"}
+    assert fw.columns[0] == "look" and set(fw.look) == {"oracle", "estimated"}
     for f in ("oracle/fwsegsnr.csv", "estimated/fwsegsnr.csv", "doa_errors.csv",
-              "steering.md", "results.csv"):
+              "looks.md", "results.csv"):
         assert (out / f).exists(), f
     assert set(fw.target_selection.fillna("")) == {"", "wake"}
-    md = (out / "steering.md").read_text()
+    md = (out / "looks.md").read_text()
     assert "Target selection: wake" in md and "0.0 % of 2 scenes on the interferer" in md
 
 
@@ -85,7 +85,7 @@ def test_scenes_of_one_target_with_different_looks_each_use_their_own(tmp_path,
     monkeypatch.setattr(stages, "estimated_looks", looks)
     r = run_study(_study(tmp_path), quick=True, progress=False, cache=tmp_path / "c",
                   workers=1)
-    o, e = (r.scenes[r.scenes.steering == m] for m in ("oracle", "estimated"))
+    o, e = (r.scenes[r.scenes.look == m] for m in ("oracle", "estimated"))
     assert np.isclose(o.rlsfi_2d_db.iloc[1], e.rlsfi_2d_db.iloc[1], rtol=0, atol=1e-9)
     assert abs(o.rlsfi_2d_db.iloc[0] - e.rlsfi_2d_db.iloc[0]) > 0.1
 
@@ -110,15 +110,24 @@ def test_estimated_looks_find_the_target_in_the_mixture(tmp_path):
 
 
 @pytest.mark.parametrize("study, where", [
-    ({"steering": "sometimes"}, "study.steering: must be one of oracle, estimated"),
-    ({"steering": ["oracle", "oracle"]}, "study.steering: steering modes must be distinct"),
-    ({"steering_method": "guess"}, "study.steering_method: must be a localiser"),
-    ({"steering_duration_s": 0}, "study.steering_duration_s"),
+    ({"looks": "sometimes"}, "study.looks: must be one of oracle, estimated"),
+    ({"looks": ["oracle", "oracle"]}, "study.looks: the looks must be distinct"),
+    # the keys renamed so that "steering" means pointing the beam only: one line each
+    ({"steering": ["oracle"]}, "study.steering: was renamed: write 'looks' instead of "
+     "'steering'"),
+    ({"steering_method": "music"}, "study.steering_method: was renamed: write "
+     "'look_method' instead of 'steering_method'"),
+    ({"steering_duration_s": 2.0}, "study.steering_duration_s: was renamed: write "
+     "'look_duration_s'"),
+    ({"steering_vote_frame_s": 0.064}, "study.steering_vote_frame_s: was renamed: write "
+     "'look_vote_frame_s'"),
+    ({"look_method": "guess"}, "study.look_method: must be a localiser"),
+    ({"look_duration_s": 0}, "study.look_duration_s"),
     ({"target_selection": "nearest"}, "study.target_selection"),
     ({"wake_s": 0}, "study.wake_s"),
     ({"n_sources": 2}, "study.n_sources"),
-    ({"steering_vote_frame_s": None},
-     "study.steering_vote_frame_s: the number of talkers is estimated from short-frame votes"),
+    ({"look_vote_frame_s": None},
+     "study.look_vote_frame_s: the number of talkers is estimated from short-frame votes"),
 ])
 def test_bad_steering_gives_one_line(tmp_path, study, where):
     with pytest.raises(ScenarioError) as e:
@@ -129,8 +138,8 @@ def test_bad_steering_gives_one_line(tmp_path, study, where):
 
 @pytest.mark.parametrize("section, key, value, where", [
     ("motion", "follow_method", "guess", "motion.follow_method: must be a localiser"),
-    ("study", "steering", "estimated",
-     "study.steering: a moving study steers by motion.steering"),
+    ("study", "looks", "estimated",
+     "study.looks: a moving study steers by motion.steering"),
 ])
 def test_bad_moving_steering_gives_one_line(tmp_path, section, key, value, where):
     d = yaml.safe_load((ROOT / "scenarios" / "turning_head_estimated.yaml").read_text())
@@ -231,27 +240,27 @@ def test_asr_steering_differences_pair_the_scenes_and_the_repetitions():
     t interval over the repetitions of their mean differences (-0.2 and -0.1;
     t_{0.975,1} = 12.706, std 0.07071: half 0.6353), the scenes of a repetition not
     being independent; one repetition gives none."""
-    from sim.study.steering_report import asr_steering_differences, steering_markdown
+    from sim.study.looks_report import asr_look_differences, looks_markdown
 
     rows = []
     for rep, pairs in enumerate(((("oracle", (0.9, 0.8)), ("estimated", (0.8, 0.5))),
                                  (("oracle", (0.9, 0.8)), ("estimated", (0.9, 0.6))))):
-        for mode, kwa in pairs:
+        for look, kwa in pairs:
             for i, k in enumerate(kwa):
                 rows.append({"repetition": rep, "theta_int_deg": 90.0,
                              "target_azimuth_deg": 90.0,
-                             "interferer_azimuth_deg": 45.0 + 120 * i, "steering": mode,
+                             "interferer_azimuth_deg": 45.0 + 120 * i, "look": look,
                              "input_keyword_accuracy": 0.5,
                              "rlsfi_2d_keyword_accuracy": k})
     df = pd.DataFrame(rows)
-    d = asr_steering_differences(df, ["rlsfi_2d"]).set_index("channel")
+    d = asr_look_differences(df, ["rlsfi_2d"]).set_index("channel")
     r = d.loc["rlsfi_2d"]
-    assert r.steering == "estimated" and r.n_scenes == 4 and r.n_repetitions == 2
+    assert r.look == "estimated" and r.n_scenes == 4 and r.n_repetitions == 2
     assert r.reference_kwa == pytest.approx(0.85) and r.steered_kwa == pytest.approx(0.7)
     assert r.difference_kwa == pytest.approx(-0.15)
     assert (r.ci95_low_kwa, r.ci95_high_kwa) == pytest.approx((-0.7853, 0.4853), abs=1e-4)
     assert d.loc["input"].difference_kwa == 0.0
-    one = asr_steering_differences(df[df.repetition == 0].drop(columns="repetition"),
+    one = asr_look_differences(df[df.repetition == 0].drop(columns="repetition"),
                                    ["rlsfi_2d"]).set_index("channel").loc["rlsfi_2d"]
     assert one.n_repetitions == 1 and one.difference_kwa == pytest.approx(-0.2)
     assert np.isnan(one.ci95_low_kwa) and np.isnan(one.ci95_high_kwa)
@@ -263,7 +272,7 @@ def test_asr_steering_differences_pair_the_scenes_and_the_repetitions():
                         "method": "srp_phat", "target_selection": "wake",
                         "n_sources": "estimated", "n_estimated": 2,
                         "selected_role": "target"})
-    text = steering_markdown(scenes, doa, ["rlsfi_2d"], "x")
+    text = looks_markdown(scenes, doa, ["rlsfi_2d"], "x")
     assert "n/a (one repetition)" in text and "[+" not in text
 
 

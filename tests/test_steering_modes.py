@@ -1,4 +1,4 @@
-"""Every combination of ``study.steering`` (oracle, estimated, both) runs to the end and
+"""Every combination of ``study.looks`` (oracle, estimated, both) runs to the end and
 writes its whole report, listening page and audio included; a failure in a late step of
 the report keeps the files written before it."""
 
@@ -14,16 +14,16 @@ from sim.study.engine import run_study
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _scenario(tmp_path, steering) -> Path:
-    """The estimated-steering study cut to one scene, one short design: seconds."""
+def _scenario(tmp_path, looks) -> Path:
+    """The estimated-look study cut to one scene, one short design: seconds."""
     d = yaml.safe_load((ROOT / "scenarios" / "two_speaker_estimated.yaml").read_text())
     d["speech"]["quick_duration_s"] = 1.0
     d["room"].update({"engine": "ism", "t60_s": 0.2, "max_order": 2})
     d["head"]["layout"] = "nao_like"       # no measured data needed
     d["study"].update({"target_azimuths_deg": [90], "interferer_azimuths_deg": [165],
-                       "interferer_theta_deg": [90.0], "steering_duration_s": 1.0,
-                       "steering_vote_frame_s": None, "n_sources": "known",
-                       "steering": steering})
+                       "interferer_theta_deg": [90.0], "look_duration_s": 1.0,
+                       "look_vote_frame_s": None, "n_sources": "known",
+                       "looks": looks})
     d["beamformer"].update({"methods": ["rlsfi_1d"], "fir_length": 256,
                             "grid_step_deg": 10.0})
     p = tmp_path / "s.yaml"
@@ -31,24 +31,24 @@ def _scenario(tmp_path, steering) -> Path:
     return p
 
 
-@pytest.mark.parametrize("steering", [["oracle"], ["estimated"], ["oracle", "estimated"],
+@pytest.mark.parametrize("looks", [["oracle"], ["estimated"], ["oracle", "estimated"],
                                       ["estimated", "oracle"]])
-def test_every_steering_combination_writes_its_report(tmp_path, steering):
+def test_every_steering_combination_writes_its_report(tmp_path, looks):
     out = tmp_path / "out"
-    r = run_study(_scenario(tmp_path, steering), quick=True, progress=False,
+    r = run_study(_scenario(tmp_path, looks), quick=True, progress=False,
                   cache=tmp_path / "c", workers=1, out_dir=out)
-    folders = [out] if steering == ["oracle"] else [out / m for m in steering]
+    folders = [out] if looks == ["oracle"] else [out / m for m in looks]
     for f in folders:
         for name in ("fwsegsnr.csv", "results.csv", "index.html", "run_info.json"):
             assert (f / name).is_file(), f / name
         flac = sorted((f / "audio").glob("*.flac"))
         assert len(flac) == 3, flac            # input, rlsfi_1d, clean target
-    if steering != ["oracle"]:
+    if looks != ["oracle"]:
         fw = pd.read_csv(out / "fwsegsnr.csv")
-        assert list(dict.fromkeys(fw.steering)) == steering
-        assert (out / "doa_errors.csv").is_file() and (out / "steering.md").is_file()
-        assert "Only estimated steering" in (out / "steering.md").read_text() or \
-            "oracle" in steering
+        assert list(dict.fromkeys(fw.look)) == looks
+        assert (out / "doa_errors.csv").is_file() and (out / "looks.md").is_file()
+        assert "Only estimated looks" in (out / "looks.md").read_text() or \
+            "oracle" in looks
     assert all(Path(p).exists() for p in r.files)
 
 
@@ -66,8 +66,8 @@ def test_estimated_audio_goes_through_the_estimated_designs(tmp_path, monkeypatc
     assert len(seen) == 2 and seen[0] == (90.0,)
 
 
-@pytest.mark.parametrize("steering", [["oracle"], ["estimated"]])
-def test_a_failing_page_keeps_the_tables(tmp_path, monkeypatch, steering):
+@pytest.mark.parametrize("looks", [["oracle"], ["estimated"]])
+def test_a_failing_page_keeps_the_tables(tmp_path, monkeypatch, looks):
     """The listening page raises: the run fails with one line naming the step and the
     kept files, and the tables and figures are on disk."""
     def broken(*a, **k):
@@ -75,14 +75,14 @@ def test_a_failing_page_keeps_the_tables(tmp_path, monkeypatch, steering):
     monkeypatch.setattr(report, "write_study_page", broken)
     out = tmp_path / "out"
     with pytest.raises(report.ReportStepError, match="listening page") as e:
-        run_study(_scenario(tmp_path, steering), quick=True, progress=False,
+        run_study(_scenario(tmp_path, looks), quick=True, progress=False,
                   cache=tmp_path / "c", workers=1, out_dir=out)
     assert "\n" not in str(e.value) and "kept" in str(e.value)
-    folder = out if steering == ["oracle"] else out / "estimated"
+    folder = out if looks == ["oracle"] else out / "estimated"
     for name in ("fwsegsnr.csv", "gains.csv", "results.csv", "run_info.json",
                  "fwsegsnr.png"):
         assert (folder / name).is_file(), name
-    if steering == ["estimated"]:
+    if looks == ["estimated"]:
         assert (out / "fwsegsnr.csv").is_file() and (out / "doa_errors.csv").is_file()
 
 

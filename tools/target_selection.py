@@ -2,8 +2,8 @@
 
 ``python tools/target_selection.py SCENARIO [--quick] [--interferer-level-db D]
 [--scenes K ...] [--stride K] [--out FILE]`` localises every scene of the static study's grid as
-``study.steering: estimated`` does (:func:`sim.evaluate.steering.estimated_looks`: the
-first ``study.steering_duration_s`` of the scene's mixture, the count estimated from
+``study.looks: estimated`` does (:func:`sim.evaluate.looks.estimated_looks`: the
+first ``study.look_duration_s`` of the scene's mixture, the count estimated from
 the votes, and for ``wake`` the target's wake segment) and applies every policy of
 :data:`sim.localize.selection.POLICIES` to the *same* detections, so the policies are
 compared on identical estimates (one localisation per scene instead of one per
@@ -23,9 +23,9 @@ import numpy as np
 import pandas as pd
 
 from sim.cli import Parser, run_cli
+from sim.evaluate.looks import scene_mixture, selected_role, wake_segment
 from sim.evaluate.plan import dry_signals
 from sim.evaluate.scene_designs import scene_noise_stds
-from sim.evaluate.steering import scene_mixture, selected_role, wake_segment
 from sim.geometry import Directions, sphere_grid
 from sim.localize.selection import (
     POLICIES,
@@ -59,7 +59,7 @@ def _rows(setup, study, out: Path, stride: int) -> list[dict]:
     rirs = engine.study_rirs(setup)
     dry = dry_signals(plan)
     n_avail = len(next(iter(dry.values())))
-    n = min(n_avail, int(round(study.steering_duration_s * plan.fs)))
+    n = min(n_avail, int(round(study.look_duration_s * plan.fs)))
     n_wake = min(n_avail, int(round(study.wake_s * plan.fs)))
     stds = scene_noise_stds(plan, dry, rirs, n_avail)
     grid = sphere_grid(setup.scenario.beamformer.grid_step_deg)
@@ -67,11 +67,11 @@ def _rows(setup, study, out: Path, stride: int) -> list[dict]:
     for s in sorted(plan.scenes, key=lambda s: (s.index % stride, s.index)):
         std = None if stds is None else stds.get(s.index)
         given = 1 + len(s.interferers) if study.n_sources == "known" else None
-        kw = dict(vote_frame_s=study.steering_vote_frame_s)
+        kw = dict(vote_frame_s=study.look_vote_frame_s)
         det = detect_sources(scene_mixture(s, rirs, dry, n, std, plan.seed), plan.fs, head,
-                             study.steering_method, grid, n_sources=given, **kw)
+                             study.look_method, grid, n_sources=given, **kw)
         woken = detect_sources(wake_segment(s, rirs, dry, n_wake, std, plan.seed), plan.fs,
-                               head, study.steering_method, grid, n_sources=1, **kw)
+                               head, study.look_method, grid, n_sources=1, **kw)
         interferers = Directions.from_degrees(*zip(*s.null_directions_deg))
         for policy in POLICIES:
             look = oracle_choice(det, s.look) if policy == "oracle" else \

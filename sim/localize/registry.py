@@ -12,16 +12,16 @@ Registered with::
         return directions                       # Directions of length n_sources
 
 its name may then be listed wherever a scenario names a localiser
-(``localization.methods``, ``study.steering_method``, ``motion.follow_method``), and
+(``localization.methods``, ``study.look_method``, ``motion.follow_method``), and
 every runner reaches it through :func:`sim.localize.estimate.estimate_doa` and
 :func:`sim.localize.estimate.estimate_doa_frames`: ``python -m sim.localize tasks``
-writes its rows beside ``srp_phat``'s, ``study.steering: estimated`` steers from it. A
+writes its rows beside ``srp_phat``'s, ``study.looks: estimated`` steers from it. A
 user's own localiser is the same decorator in a plugin file (``plugins:`` in a
 scenario, :mod:`sim.scenario.plugins`).
 
 Framewise estimates (the tasks, the moving study's ``follow_estimate``) call ``fn`` on
 every analysis frame (``frame_s`` long, every ``hop_s``); the votes of
-``study.steering_vote_frame_s`` call it with ``n_sources = 1`` per vote frame and weigh
+``study.look_vote_frame_s`` call it with ``n_sources = 1`` per vote frame and weigh
 every vote alike. A localiser that does better passes its own framewise estimator,
 ``frames(signals, fs, head, n_sources, grid, band_hz, *, frame_s, hop_s, refine, nfft)
 -> FrameEstimates``, and ``vote_weight(power) -> weight in [0, 1]`` (the share of a

@@ -40,7 +40,9 @@ from sim.motion.blocks import crossfade_windows
 __all__ = ["STEERING", "steering_looks", "SteeredBeamformer", "look_key",
            "polynomial_coords", "PolynomialSteered"]
 
-#: Steering modes.
+#: The steerings of a moving head's beamformer (``motion.steering``): one look for the
+#: whole schedule, the nearest look of a bank at each pose, a polynomial design steered
+#: per sample.
 STEERING = ("fixed", "bank", "polynomial")
 _PLANES = ("ring", "sphere")
 
@@ -50,15 +52,15 @@ def look_key(azimuth_deg: float, theta_deg: float) -> tuple[float, float]:
     return (round(float(azimuth_deg) % 360.0, 6) % 360.0, round(float(theta_deg), 6))
 
 
-def steering_looks(directions: Directions, mode: str, plane: str = "sphere",
+def steering_looks(directions: Directions, steering: str, plane: str = "sphere",
                    step_deg: float = 5.0, ring_theta_deg: float = 90.0) -> tuple[list, np.ndarray]:
-    """The looks a steering mode uses along a pose schedule.
+    """The looks a steering uses along a pose schedule.
 
     Parameters
     ----------
     directions : Directions (K,)
         The target's direction in the head frame at every pose.
-    mode : {"fixed", "bank"}
+    steering : {"fixed", "bank"}
         (``"polynomial"`` is refused: see :func:`polynomial_coords`.)
     plane : {"sphere", "ring"}
         Where the design can look: anywhere, or on its ring only (theta =
@@ -73,9 +75,9 @@ def steering_looks(directions: Directions, mode: str, plane: str = "sphere",
     index : ndarray (K,) int
         The look of every pose.
     """
-    if mode not in STEERING:
-        raise ValueError(f"steering must be one of {list(STEERING)}, got {mode!r}")
-    if mode == "polynomial":
+    if steering not in STEERING:
+        raise ValueError(f"steering must be one of {list(STEERING)}, got {steering!r}")
+    if steering == "polynomial":
         raise ValueError("steering 'polynomial' has no grid of looks: steer a polynomial "
                          "design with polynomial_coords and PolynomialSteered")
     if plane not in _PLANES:
@@ -84,7 +86,7 @@ def steering_looks(directions: Directions, mode: str, plane: str = "sphere",
         raise ValueError(f"step_deg must lie in (0, 90] deg, got {step_deg!r}")
     az = directions.azimuth_deg
     th = directions.theta_deg if plane == "sphere" else np.full(az.shape, float(ring_theta_deg))
-    if mode == "fixed":
+    if steering == "fixed":
         az, th = np.full(az.shape, az[0]), np.full(th.shape, th[0])
     else:
         if plane == "sphere":

@@ -153,7 +153,7 @@ def early_rir(room, arr: Arrivals, chunk: int = 1024) -> np.ndarray:
 
 
 #: pyroomacoustics' RIR high-pass (its ``rir_hpf_*`` constants): 2nd-order Butterworth
-#: at 10 Hz, applied forwards and backwards; in "ism" mode with ``ism_highpass=True``.
+#: at 10 Hz, applied forwards and backwards; with the "ism" engine and ``ism_highpass=True``.
 ISM_HIGHPASS_HZ = 10.0
 
 

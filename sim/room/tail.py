@@ -1,8 +1,8 @@
-"""The late diffuse tail of a head-related RIR (hybrid mode), from pra's ray tracer.
+"""The late diffuse tail of a head-related RIR (the hybrid engine), from pra's ray tracer.
 
 pra's ray tracer is run for ONE omni receiver at the head centre (pra's
 ``receiver_radius``, default 0.5 m; the histogram is normalised by the hit probability,
-so the radius only affects the variance, not the energy). In hybrid mode pra logs only
+so the radius only affects the variance, not the energy). With the hybrid engine pra logs only
 rays with more specular reflections than the ISM order (plus scattered energy), exactly
 as its own hybrid ``compute_rir``; we use its energy histogram per octave band
 ``rt_histograms[0][0][0]`` (B, bins) as is, so the switch-over follows pra. The

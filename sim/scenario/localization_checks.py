@@ -15,7 +15,7 @@ import math
 
 from sim.localize.frames import DEFAULT_NFFT
 
-__all__ = ["localization_problems", "steering_problems", "head_mic_count", "head_moves"]
+__all__ = ["localization_problems", "look_problems", "head_mic_count", "head_moves"]
 
 
 def head_mic_count(head) -> int | None:
@@ -93,26 +93,26 @@ def localization_problems(sc) -> list:
     return problems
 
 
-def steering_problems(sc) -> list:
-    """Problems of a study's estimated steering (``study.steering`` with ``estimated``):
+def look_problems(sc) -> list:
+    """Problems of a study's estimated looks (``study.looks`` with ``estimated``):
     the localised stretch and its vote frames against the STFT, found at load rather
     than by the localiser after the RIRs are rendered."""
     st = sc.study
-    if st is None or "estimated" not in st.steering:
+    if st is None or "estimated" not in st.looks:
         return []
     problems = []
     frame = DEFAULT_NFFT / sc.fs
-    if st.steering_duration_s < frame:
-        problems.append((("study", "steering_duration_s"), (
-            f"{st.steering_duration_s:g} s is shorter than one STFT frame of the localiser "
+    if st.look_duration_s < frame:
+        problems.append((("study", "look_duration_s"), (
+            f"{st.look_duration_s:g} s is shorter than one STFT frame of the localiser "
             f"({DEFAULT_NFFT} samples = {frame:g} s at fs = {sc.fs} Hz); pass >= {frame:g}")))
-    v = st.steering_vote_frame_s
+    v = st.look_vote_frame_s
     if v is not None and v < frame:
-        problems.append((("study", "steering_vote_frame_s"), (
+        problems.append((("study", "look_vote_frame_s"), (
             f"{v:g} s is shorter than one STFT frame of the localiser ({DEFAULT_NFFT} "
             f"samples = {frame:g} s at fs = {sc.fs} Hz); pass >= {frame:g} or null")))
-    elif v is not None and v > st.steering_duration_s:
-        problems.append((("study", "steering_vote_frame_s"), (
-            f"{v:g} s is longer than the localised stretch steering_duration_s = "
-            f"{st.steering_duration_s:g} s; pass a shorter frame or a longer stretch")))
+    elif v is not None and v > st.look_duration_s:
+        problems.append((("study", "look_vote_frame_s"), (
+            f"{v:g} s is longer than the localised stretch look_duration_s = "
+            f"{st.look_duration_s:g} s; pass a shorter frame or a longer stretch")))
     return problems

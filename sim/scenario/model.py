@@ -12,7 +12,7 @@ from sim.scenario.errors import Problems, ScenarioError, short
 from sim.scenario.fields import Section, base_dir, sofa_sampling_rate, transcript_problem
 from sim.scenario.head import HeadConfig
 from sim.scenario.localization import LocalizationConfig
-from sim.scenario.localization_checks import localization_problems, steering_problems
+from sim.scenario.localization_checks import localization_problems, look_problems
 from sim.scenario.montecarlo import MonteCarloConfig
 from sim.scenario.motion import MotionConfig, motion_problems
 from sim.scenario.noise import NoiseFieldConfig
@@ -105,11 +105,11 @@ class Scenario(Section):
         if self.noise:                  # the engines that do not render the fields yet
             for key, on in (("motion", self.motion is not None),
                             ("robustness", self.robustness is not None),
-                            ("study.steering", self.study is not None
-                             and "estimated" in self.study.steering)):
+                            ("study.looks", self.study is not None
+                             and "estimated" in self.study.looks)):
                 if on:
                     problems.append((("noise",), f"diffuse noise fields are not rendered "
-                                     f"with '{key}'{' estimated' if key == 'study.steering' else ''}"
+                                     f"with '{key}'{' estimated' if key == 'study.looks' else ''}"
                                      " (the still study steered by the oracle, the batch, "
                                      "sim.render and sim.localize scenes render them); remove "
                                      f"'noise' or '{key}'"))
@@ -165,7 +165,7 @@ class Scenario(Section):
         if not problems and self.localization is not None:
             problems += localization_problems(self)
         if not problems:
-            problems += steering_problems(self)
+            problems += look_problems(self)
         if "asr" in self.metrics and (self.study is None or self.motion is not None
                                       or self.robustness is not None):
             problems.append((("metrics",), "'asr' is scored by the study only (python -m "

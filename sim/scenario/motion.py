@@ -33,12 +33,13 @@ from sim.scenario.fields import Section, finite, point
 from sim.scenario.study import localiser_name
 
 __all__ = ["SinusoidConfig", "WaypointsConfig", "PathConfig", "HeadMotionConfig",
-           "SourceMotionConfig", "MotionConfig", "STEERING_MODES", "motion_problems"]
+           "SourceMotionConfig", "MotionConfig", "STEERINGS", "motion_problems"]
 
-#: Steering modes a moving study evaluates (sim.motion.steering); the first two are the
+#: The steerings a moving study evaluates (how its beamformers follow the look,
+#: sim.motion.steering); the first two are the
 #: default (``polynomial`` needs polynomial methods); ``follow_estimate`` steers (bank,
 #: or polynomial for a polynomial method) towards the tracked estimate (sim.study.follow).
-STEERING_MODES = ("fixed", "bank", "polynomial", "follow_estimate")
+STEERINGS = ("fixed", "bank", "polynomial", "follow_estimate")
 #: Longest trajectory time a scenario may give, s (a day: anything longer is a typo).
 _MAX_TIME_S = 86400.0
 _ABS_DEG = 3600.0
@@ -229,7 +230,7 @@ class MotionConfig(Section):
     head: HeadMotionConfig = Field(default_factory=HeadMotionConfig)
     sources: dict[str, SourceMotionConfig] = Field(default_factory=dict)
     steering: list[Literal["fixed", "bank", "polynomial", "follow_estimate"]] = Field(
-        default_factory=lambda: list(STEERING_MODES[:2]))
+        default_factory=lambda: list(STEERINGS[:2]))
     follow_method: str = "srp_phat"       # a localiser of sim.localize.LOCALIZERS
     follow_frame_s: float = Field(0.25, gt=0, le=2.0)
     follow_hop_s: float = Field(0.125, gt=0, le=2.0)
@@ -244,9 +245,9 @@ class MotionConfig(Section):
     @classmethod
     def _steering(cls, v):
         if not v:
-            raise ValueError(f"must list at least one of {', '.join(STEERING_MODES)}")
+            raise ValueError(f"must list at least one of {', '.join(STEERINGS)}")
         if len(set(v)) != len(v):
-            raise ValueError(f"steering modes must be distinct (got {v})")
+            raise ValueError(f"the steerings must be distinct (got {v})")
         return v
 
     @field_validator("follow_method")
@@ -296,9 +297,9 @@ def motion_problems(sc) -> list:
                 f"steering 'polynomial' needs polynomial methods only ("
                 f"{', '.join(polynomial_method_names())}); beamformer.methods also lists "
                 f"{', '.join(other)}: remove 'polynomial' or those methods")))
-    if sc.study is not None and sc.study.steering != ["oracle"]:
-        problems.append((("study", "steering"), (
-            "a moving study steers by motion.steering; leave study.steering out and list "
+    if sc.study is not None and sc.study.looks != ["oracle"]:
+        problems.append((("study", "looks"), (
+            "a moving study steers by motion.steering; leave study.looks out and list "
             "'follow_estimate' in motion.steering to steer from estimates")))
     scenes = sc._expand()
     names = {s.name for scene in scenes for s in scene.sources}

@@ -2,7 +2,7 @@
 
 A scenario names beamformer methods (``beamformer.methods``,
 :data:`beamforming.METHODS`), metrics (``metrics``, :data:`sim.metrics.METRICS`),
-localisers (``localization.methods``, ``study.steering_method``,
+localisers (``localization.methods``, ``study.look_method``,
 ``motion.follow_method``, :data:`sim.localize.LOCALIZERS`), a room engine
 (``room.engine``, :data:`sim.room.ENGINES`) and a head model (``head.model``,
 :data:`sim.head.HEAD_MODELS`); each is checked against its registry when
@@ -51,7 +51,7 @@ def registries_text(scenario=None) -> str:
         unit = f", {m.unit}" if m.unit else ""
         lines.append(f"  {name} ({m.label}{unit}): {m.description}")
     lines += [f"  {name}: speech recognition (the study only)" for name in RESERVED]
-    lines.append("localisers (localization.methods, study.steering_method, "
+    lines.append("localisers (localization.methods, study.look_method, "
                  "motion.follow_method):")
     lines += [f"  {name}: {x.description}" for name, x in LOCALIZERS.items()]
     lines.append("room engines (room.engine):")

@@ -21,18 +21,22 @@ from sim.scenario.fields import Section, angles, finite, step_divides_180
 from sim.scenario.sections import DirectivityConfig
 
 __all__ = ["StudyConfig", "BeamformerConfig", "DEFAULT_METHODS", "SHARED_PARAMS",
-           "STATIC_STEERING", "localiser_name"]
+           "LOOKS", "RENAMED_KEYS", "localiser_name"]
 
 #: The methods of a scenario without a ``methods`` list: the study's two designs.
 DEFAULT_METHODS = ("rlsfi_1d", "rlsfi_2d")
 #: Most repetitions of a study grid a scenario may ask for (each one is a full run).
 MAX_REPETITIONS = 50
-#: How a static study steers its beamformers (``study.steering``; sim.evaluate.steering):
-#: at the true target direction, or at the direction localised from the scene's mixture.
-STATIC_STEERING = ("oracle", "estimated")
+#: Where a static study's looks come from (``study.looks``; sim.evaluate.looks): the
+#: true target direction, or the direction localised from the scene's mixture.
+LOOKS = ("oracle", "estimated")
+#: Study keys renamed so that "steering" means only pointing the beam: old -> new.
+RENAMED_KEYS = {"steering": "looks", "steering_method": "look_method",
+                "steering_duration_s": "look_duration_s",
+                "steering_vote_frame_s": "look_vote_frame_s"}
 #: Section-level parameters that apply to every listed method that has them.
 SHARED_PARAMS = ("wng_db", "beamwidth_deg", "grid_step_deg")
-#: The sphere grid a study localises on (``study.steering: estimated``) where
+#: The sphere grid a study localises on (``study.looks: estimated``) where
 #: ``beamformer.grid_step_deg`` is not given, deg (2522 directions).
 DEFAULT_GRID_STEP_DEG = 5.0
 
@@ -69,10 +73,11 @@ class StudyConfig(Section):
     #: ``reference_early_s`` after the direct sound, through the same channel).
     reference: Literal["image", "direct"] = "image"
     reference_early_s: float = Field(0.05, gt=0, le=0.5)
-    steering: list[str] = Field(default_factory=lambda: ["oracle"])
-    steering_method: str = "srp_phat"     # a localiser of sim.localize.LOCALIZERS
-    steering_duration_s: float = Field(4.0, gt=0, le=60)
-    steering_vote_frame_s: float | None = Field(0.064, gt=0, le=1)
+    #: Where the beamformers' looks come from, one run per entry (:data:`LOOKS`).
+    looks: list[str] = Field(default_factory=lambda: ["oracle"])
+    look_method: str = "srp_phat"         # a localiser of sim.localize.LOCALIZERS
+    look_duration_s: float = Field(4.0, gt=0, le=60)
+    look_vote_frame_s: float | None = Field(0.064, gt=0, le=1)
     #: Which estimate is the target (sim.localize.selection): wake, front, loudest, or
     #: oracle (the estimate nearest the truth: identity given).
     target_selection: Literal["wake", "front", "loudest", "oracle"] = "wake"
@@ -82,29 +87,39 @@ class StudyConfig(Section):
     #: known (the true count given to the robot; labelled in every table).
     n_sources: Literal["estimated", "known"] = "estimated"
 
-    @field_validator("steering", mode="before")
+    @model_validator(mode="before")
     @classmethod
-    def _steering(cls, v):
+    def _renamed(cls, data):
+        if isinstance(data, dict):
+            old = [k for k in RENAMED_KEYS if k in data]
+            if old:
+                raise Problems([((k,), f"was renamed: write '{RENAMED_KEYS[k]}' instead of "
+                                 f"'{k}'") for k in old])
+        return data
+
+    @field_validator("looks", mode="before")
+    @classmethod
+    def _looks(cls, v):
         v = [v] if isinstance(v, str) else v
-        if not isinstance(v, list) or not v or any(x not in STATIC_STEERING for x in v):
-            raise ValueError(f"must be one of {', '.join(STATIC_STEERING)} or a list of "
+        if not isinstance(v, list) or not v or any(x not in LOOKS for x in v):
+            raise ValueError(f"must be one of {', '.join(LOOKS)} or a list of "
                              f"them (got {short(v)})")
         if len(set(v)) != len(v):
-            raise ValueError(f"steering modes must be distinct (got {short(v)})")
+            raise ValueError(f"the looks must be distinct (got {short(v)})")
         return v
 
-    @field_validator("steering_method")
+    @field_validator("look_method")
     @classmethod
-    def _steering_method(cls, v):
+    def _look_method(cls, v):
         return localiser_name(v)
 
     @model_validator(mode="after")
     def _count_from_votes(self):
-        if "estimated" in self.steering and self.steering_vote_frame_s is None \
+        if "estimated" in self.looks and self.look_vote_frame_s is None \
                 and self.n_sources == "estimated":
-            raise Problems([(("steering_vote_frame_s",), (
+            raise Problems([(("look_vote_frame_s",), (
                 "the number of talkers is estimated from short-frame votes: give "
-                "steering_vote_frame_s (e.g. 0.064) or set n_sources: known"))])
+                "look_vote_frame_s (e.g. 0.064) or set n_sources: known"))])
         return self
 
     @field_validator("source_directivity", mode="before")

@@ -12,9 +12,9 @@ direction known:
 * SI-SDR with the same reference/processed pairs (and PESQ / STOI if asked for);
 * averaged over the interferer positions per target azimuth (:mod:`sim.study.report`).
 
-``study.steering`` other than ``[oracle]``: the same run once per mode, ``estimated``
-with every scene's look localised from its mixture (:mod:`sim.evaluate.steering`),
-reported side by side (:mod:`sim.study.steering_report`).
+``study.looks`` other than ``[oracle]``: the same run once per look, ``estimated``
+with every scene's look localised from its mixture (:mod:`sim.evaluate.looks`),
+reported side by side (:mod:`sim.study.looks_report`).
 
 The engine never forms 12-channel mixtures (:mod:`sim.evaluate.scoring`):
 
@@ -45,6 +45,7 @@ import pandas as pd
 from sim.cache import Cache
 from sim.evaluate.executor import Executor
 from sim.evaluate.progress import progress_bar
+from sim.study.looks_report import looks_table, write_looks_report
 from sim.study.page import listening_audio
 from sim.study.report import write_report
 from sim.study.result import StudyResult
@@ -66,7 +67,6 @@ from sim.study.stages import (
     study_setup,
     target_measures,
 )
-from sim.study.steering_report import steering_table, write_steering_report
 
 # the stages and tables are importable from here too, where run_study's callers look
 __all__ = ["StudyResult", "run_study", "StudySetup", "study_setup", "fixed_designs",
@@ -109,12 +109,12 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     setup = study_setup(scenario, quick, cache, workers, scene_filter, duration_s)
     plan = setup.plan
     executor = Executor(setup.workers, scheduler, plugins=setup.scenario.plugins)
-    modes = setup.scenario.study.steering
+    looks = setup.scenario.study.looks
     t0 = time.perf_counter()
     # the oracle's designs before the RIRs, as always: an interrupted run keeps both
-    oracle = fixed_designs(setup) if "oracle" in modes else None
+    oracle = fixed_designs(setup) if "oracle" in looks else None
     timings["designs_s"] = time.perf_counter() - t0
-    bar = progress_bar(plan.repetitions * len(modes) * sum(len(plan.methods) + 1
+    bar = progress_bar(plan.repetitions * len(looks) * sum(len(plan.methods) + 1
                                                            for _ in plan.scenes),
                        progress, f"{plan.name}: scenes x channels", unit="scene-channel")
     reps = []
@@ -124,12 +124,12 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
                 reps.append(repetition(setup, r, executor, oracle, timings, bar))
     finally:
         bar.close()
-    first = reps[0][modes[0]]
+    first = reps[0][looks[0]]
     designs, inputs, per, asr = first.designs, first.inputs, first.per, first.asr
-    tables = {m: repetitions_table([rep[m] for rep in reps]) for m in modes}
-    df = tables["oracle"] if modes == ["oracle"] else steering_table(tables)
+    tables = {m: repetitions_table([rep[m] for rep in reps]) for m in looks}
+    df = tables["oracle"] if looks == ["oracle"] else looks_table(tables)
     doa = None
-    if "estimated" in modes and reps[0]["estimated"].doa is not None:
+    if "estimated" in looks and reps[0]["estimated"].doa is not None:
         doa = pd.concat([rep["estimated"].doa for rep in reps], ignore_index=True)
         doa.insert(0, "repetition", doa.pop("repetition"))
     curves = design_curves(designs, per.designs)
@@ -137,21 +137,21 @@ def run_study(scenario, quick: bool = False, out_dir=None, progress: bool = True
     info = run_info(setup, inputs, len(designs) + len(per.designs), per, asr, quick)
     if asr is not None:            # distinct utterances: new ones in every repetition
         info["asr_utterances_per_signal"] = {
-            k: sum(len(rep[modes[0]].asr.utterances[k]) for rep in reps)
+            k: sum(len(rep[looks[0]].asr.utterances[k]) for rep in reps)
             for k in asr.utterances}
     result = StudyResult(scenes=df, designs=designs, design_curves=curves, plan=plan,
                          timings=timings, info=info, scene_designs=per.designs, doa=doa,
-                         asr_utterances=utterances_table(reps, modes))
+                         asr_utterances=utterances_table(reps, looks))
     if out_dir is not None:
-        # every mode's excerpts through its own plan (its looks) and its own filters; made
+        # every look's excerpts through its own plan (its looks) and its own filters; made
         # lazily, after the tables (an estimated-only study has no oracle looks)
-        result.mode_audio = {m: partial(listening_audio, reps[0][m].plan.scenes,
+        result.look_audio = {m: partial(listening_audio, reps[0][m].plan.scenes,
                                         plan.methods, reps[0][m].inputs,
-                                        reps[0][m].per.methods) for m in modes}
-        result.audio = result.mode_audio[modes[0]]
+                                        reps[0][m].per.methods) for m in looks}
+        result.audio = result.look_audio[looks[0]]
         t0 = time.perf_counter()
-        result.files = write_report(result, out_dir) if modes == ["oracle"] else \
-            write_steering_report(result, out_dir)
+        result.files = write_report(result, out_dir) if looks == ["oracle"] else \
+            write_looks_report(result, out_dir)
         result.files.append(write_speech_manifest(plan, out_dir))
         timings["report_s"] = time.perf_counter() - t0
         timings["total_s"] = time.perf_counter() - t_start

@@ -48,10 +48,10 @@ from sim.localize.selection import (
 )
 from sim.localize.tracking import TrackerConfig, track_directions
 
-__all__ = ["FOLLOW", "FOLLOW_COLUMNS", "FollowedLooks", "follow_mode", "followed_looks",
+__all__ = ["FOLLOW", "FOLLOW_COLUMNS", "FollowedLooks", "follow_steering", "followed_looks",
            "oracle_frame_looks", "follow_errors"]
 
-#: The moving study's steering mode that follows the estimate.
+#: The moving study's steering that follows the estimate.
 FOLLOW = "follow_estimate"
 #: Columns of the moving study's ``doa_errors.csv`` (one row per scene and frame).
 FOLLOW_COLUMNS = ("scene", "time_s", "true_azimuth_deg", "true_theta_deg",
@@ -59,7 +59,7 @@ FOLLOW_COLUMNS = ("scene", "time_s", "true_azimuth_deg", "true_theta_deg",
                   "selected_role", "target_selection", "n_sources", "method")
 
 
-def follow_mode(method: str) -> str:
+def follow_steering(method: str) -> str:
     """The steering that follows the estimate for ``method``: ``polynomial`` for a
     polynomial design (a method registered with ``polynomial``, e.g. ``rlsfip_1d``),
     else ``bank``."""

@@ -4,7 +4,7 @@ For every scene of the study grid, with the target direction known at every mome
 
 1. the image of every distinct (source, position) is rendered along its pose schedule
    (:class:`sim.motion.MovingRenderer`: the head's motion plus the source's own path);
-2. for each method and steering mode (:mod:`sim.motion.steering`: ``fixed`` -- the
+2. for each method and steering (:mod:`sim.motion.steering`: ``fixed`` -- the
    design for the target's direction at t = 0; ``bank`` -- designs on a grid of looks
    following the target's head-frame direction, crossfaded; ``polynomial`` -- one
    polynomial design (a method registered with ``polynomial``) steered per sample by
@@ -58,7 +58,7 @@ from sim.scenario.plugins import import_plugins
 from sim.scene import build_head, build_room
 from sim.signals.mix import apply_mic_gains, mismatch_gains
 from sim.signals.speech_draw import manifest_table, seeded_speech
-from sim.study.follow import FOLLOW, FOLLOW_COLUMNS, follow_errors, follow_mode, followed_looks
+from sim.study.follow import FOLLOW, FOLLOW_COLUMNS, follow_errors, follow_steering, followed_looks
 from sim.study.motion_report import write_motion_report
 
 __all__ = ["MotionResult", "run_motion_study", "source_schedule"]
@@ -270,7 +270,7 @@ def _follow(st: _Steering, out: MotionScores, images: MovingImages, s, sch, dirs
     out.add("input", FOLLOW, timg[m0], [timg[m0] + iimg[m0]], [s], st.plan, mo.frame_s,
             st.start)
     for m in st.plan.methods:
-        sb = _steered(st, m, follow_mode(m), sch, f.directions)
+        sb = _steered(st, m, follow_steering(m), sch, f.directions)
         ref = sb(timg)
         out.add(m, FOLLOW, ref, [ref + sb(iimg)], [s], st.plan, mo.frame_s, st.start)
 
@@ -287,8 +287,8 @@ def steered_scores(scenario, plan, head, images: MovingImages, n: int, cache: Ca
     groups: dict = {}
     for s in plan.scenes:
         groups.setdefault((s.target, s.target_position), []).append(s)
-    modes = ["static"] + list(mo.steering)
-    out = MotionScores({(s.index, m): {} for s in plan.scenes for m in modes},
+    steerings = ["static"] + list(mo.steering)
+    out = MotionScores({(s.index, m): {} for s in plan.scenes for m in steerings},
                        start=st.start)
     bar = progress_bar(len(plan.scenes) * len(mo.steering), progress,
                        f"{plan.name}: scenes x steering", unit="scene")
@@ -296,7 +296,7 @@ def steered_scores(scenario, plan, head, images: MovingImages, n: int, cache: Ca
         for (tname, tkey), group in groups.items():
             sch = images.schedules[(tname, tkey)]
             dirs, _ = sch.directions(tname)
-            for steer in modes:
+            for steer in steerings:
                 if steer == FOLLOW:
                     for s in group:
                         _follow(st, out, images, s, sch, dirs, mo, m0, study)
@@ -318,10 +318,10 @@ def steered_scores(scenario, plan, head, images: MovingImages, n: int, cache: Ca
     return out
 
 
-def _scene_rows(plan, modes, recs) -> pd.DataFrame:
+def _scene_rows(plan, steerings, recs) -> pd.DataFrame:
     rows = []
     for s in plan.scenes:
-        for steer in modes:
+        for steer in steerings:
             r = {"theta_int_deg": s.theta_int_deg, "target_azimuth_deg": s.target_azimuth_deg,
                  "interferer_azimuth_deg": s.interferer_azimuth_deg, "steering": steer}
             r.update(recs[(s.index, steer)])

@@ -52,22 +52,21 @@ class StudyResult:
     #: function of no argument that makes them: the report calls it only after its
     #: tables and figures are written, so a failure there keeps them
     audio: dict | Callable = field(default_factory=dict)
-    #: where the study steers several ways: ``{mode: audio}`` as ``audio``, each mode's
+    #: where the study has several looks: ``{look: audio}`` as ``audio``, each look's
     #: excerpts through its own designs
-    mode_audio: dict = field(default_factory=dict)
-    #: per-scene DOA errors of the estimated looks (``study.steering`` with
-    #: ``estimated``; :data:`sim.evaluate.steering.DOA_COLUMNS`), else None
+    look_audio: dict = field(default_factory=dict)
+    #: per-scene DOA errors of the estimated looks (``study.looks`` with
+    #: ``estimated``; :data:`sim.evaluate.looks.DOA_COLUMNS`), else None
     doa: pd.DataFrame | None = None
     #: with the metric ``asr``: the per-utterance scores
     #: (:func:`sim.evaluate.asr.utterance_table` with ``repetition`` first and, like
-    #: ``scenes``, a ``steering`` column where the study steers several ways), else None
+    #: ``scenes``, a ``look`` column where the study has several looks), else None
     asr_utterances: pd.DataFrame | None = None
 
     def summary(self) -> pd.DataFrame:
         """Per (theta_int, target azimuth) table (see :func:`sim.study.report.summary_table`;
-        of the first steering mode where the scenes have a ``steering`` column)."""
+        of the first look where the scenes have a ``look`` column)."""
         scenes = self.scenes
-        if "steering" in scenes:
-            scenes = scenes[scenes.steering == scenes.steering.iloc[0]].drop(
-                columns="steering")
+        if "look" in scenes:
+            scenes = scenes[scenes.look == scenes.look.iloc[0]].drop(columns="look")
         return summary_table(scenes, self.plan.methods, self.plan.metrics)

@@ -95,18 +95,18 @@ def run_info(setup: StudySetup, inputs: EvalInputs, n_designs: int, per: PerScen
     return info
 
 
-def utterances_table(reps: list, modes: list) -> pd.DataFrame | None:
-    """The per-utterance scores of every repetition (and steering mode), or None."""
-    if reps[0][modes[0]].asr is None:
+def utterances_table(reps: list, looks: list) -> pd.DataFrame | None:
+    """The per-utterance scores of every repetition (and look), or None."""
+    if reps[0][looks[0]].asr is None:
         return None
     parts = []
     for rep in reps:
-        for mode in modes:
-            r = rep[mode]
+        for look in looks:
+            r = rep[look]
             t = utterance_table(r.plan, r.rows, r.asr.utterances)
             t.insert(0, "repetition", r.plan.repetition)
-            if modes != ["oracle"]:          # as in the scene table (steering_table)
-                t.insert(4, "steering", mode)
+            if looks != ["oracle"]:          # as in the scene table (looks_table)
+                t.insert(4, "look", look)
             parts.append(t)
     return pd.concat(parts, ignore_index=True)
 

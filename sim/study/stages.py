@@ -1,7 +1,7 @@
 """The stages of one study run (:func:`sim.study.engine.run_study`): the setup checked
 before any work (:func:`study_setup`), the fixed designs, the RIRs of every source
 position, the looks localised where the study steers from estimates, and one repetition
-of the grid scored under every ``study.steering`` mode (per-scene designs, renders,
+of the grid scored under every look of ``study.looks`` (per-scene designs, renders,
 metrics, the target's DRR and C50, recognition)."""
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from sim.evaluate.asr import (
 )
 from sim.evaluate.designs import TransferMemo, design_beamformers
 from sim.evaluate.keys import direction_key, room_description
+from sim.evaluate.looks import estimated_looks, steered_plan
 from sim.evaluate.pipeline import PerScene, eval_inputs, per_scene_stage, score_plan
 from sim.evaluate.plan import (
     StudyPlan,
@@ -35,7 +36,6 @@ from sim.evaluate.rirs import apply_mismatch, source_rirs
 from sim.evaluate.scene_designs import scene_methods, scene_noise_stds
 from sim.evaluate.scenes import Channel, EvalInputs, channel_response, firs_of, plan_units
 from sim.evaluate.scorer import response_measures
-from sim.evaluate.steering import estimated_looks, steered_plan
 from sim.scenario import load_scenario
 from sim.scenario.plugins import import_plugins
 from sim.scene import build_head, build_room
@@ -158,8 +158,8 @@ def timed(timings: dict, key: str, fn, *args):
 
 def repetition(setup: StudySetup, r: int, executor, oracle: dict | None, timings: dict,
                 bar) -> dict:
-    """Repetition ``r`` of the grid under every steering mode of the study:
-    ``{mode: Repetition}``. Each repetition has its own seed's tail, speech and draws
+    """Repetition ``r`` of the grid under every look of the study (``study.looks``):
+    ``{look: Repetition}``. Each repetition has its own seed's tail, speech and draws
     (:func:`sim.evaluate.plan.repetition_plan`); the oracle's designs do not depend on the
     seed, the estimated looks do (localised from this repetition's mixtures). Stage times
     add up over the repetitions."""
@@ -169,20 +169,20 @@ def repetition(setup: StudySetup, r: int, executor, oracle: dict | None, timings
     dry = timed(timings, "speech_s", dry_signals, plan)
     looks, doa = timed(timings, "localisation_s", _estimated, rsetup, rirs, dry)
     out = {}
-    for mode in setup.scenario.study.steering:
-        if mode == "estimated":
+    for look in setup.scenario.study.looks:
+        if look == "estimated":
             mplan = steered_plan(plan, looks)
             designs = timed(timings, "designs_s", fixed_designs, setup, mplan)
-            out[mode] = _scored(setup, mplan, rirs, dry, designs, executor, timings, bar,
+            out[look] = _scored(setup, mplan, rirs, dry, designs, executor, timings, bar,
                                 None if doa is None else doa.assign(repetition=r))
         else:
-            out[mode] = _scored(setup, plan, rirs, dry, oracle, executor, timings, bar)
+            out[look] = _scored(setup, plan, rirs, dry, oracle, executor, timings, bar)
     return out
 
 
 def _scored(setup: StudySetup, plan: StudyPlan, rirs: dict, dry: dict, designs: dict,
             executor, timings: dict, bar, doa: pd.DataFrame | None = None) -> Repetition:
-    """One repetition's plan (one steering) scored: per-scene designs, renders, metrics,
+    """One repetition's plan (one look) scored: per-scene designs, renders, metrics,
     the target's DRR and C50, ASR."""
     per = timed(timings, "scene_designs_s", per_scene_stage, setup.head, plan, rirs, dry,
                  setup.memo)
@@ -218,9 +218,9 @@ def target_measures(inputs: EvalInputs, plan: StudyPlan, per: PerScene,
 
 def _estimated(setup: StudySetup, rirs: dict, dry: dict) -> tuple:
     """``(looks, doa table)`` localised from the scenes' mixtures where the study steers
-    from estimates (``study.steering``), else ``(None, None)``."""
+    from estimates (``study.looks``), else ``(None, None)``."""
     study, plan = setup.scenario.study, setup.plan
-    if "estimated" not in study.steering:
+    if "estimated" not in study.looks:
         return None, None
     n = len(next(iter(dry.values())))
     return estimated_looks(plan, setup.head, rirs, dry, study,

@@ -1,21 +1,21 @@
-"""The report of a static study steered several ways (``study.steering``), side by side.
+"""The report of a static study with several looks (``study.looks``), side by side.
 
-* ``<mode>/`` -- the full study report of each steering mode (``oracle``: at the true
+* ``<look>/`` -- the full study report of each look (``oracle``: at the true
   target direction; ``estimated``: at the direction localised from the scene's mixture,
-  :mod:`sim.evaluate.steering`), as :func:`sim.study.report.write_report` writes it;
-* ``fwsegsnr.csv`` -- the summary table of every mode, with a ``steering`` column;
+  :mod:`sim.evaluate.looks`), as :func:`sim.study.report.write_report` writes it;
+* ``fwsegsnr.csv`` -- the summary table of every look, with a ``look`` column;
 * ``asr.csv`` -- likewise, where the study scores speech recognition (per target and
   interferer height, with its bootstrap interval by utterance,
   :func:`sim.evaluate.asr.asr_table`);
-* ``asr_steering_differences.csv`` -- there, each channel's keyword accuracy under each
-  steering against the oracle's, scene-paired (:func:`asr_steering_differences`);
-* ``results.csv`` -- one row per (scene, steering);
+* ``asr_look_differences.csv`` -- there, each channel's keyword accuracy under each
+  look against the oracle's, scene-paired (:func:`asr_look_differences`);
+* ``results.csv`` -- one row per (scene, look);
 * ``doa_errors.csv`` -- one row per scene: the true target direction, the chosen look
   and its rounding the design used, the errors, the number of talkers detected, the
   target selection policy and ``selected_role`` (the talker the look is on: ``target``,
-  ``interferer`` or ``none``; :data:`sim.evaluate.steering.DOA_COLUMNS`);
-* ``steering.md`` -- per method, the mean fwSegSNR of each mode, the mean paired
-  difference from oracle steering with its 95 % interval over the repetitions, paired
+  ``interferer`` or ``none``; :data:`sim.evaluate.looks.DOA_COLUMNS`);
+* ``looks.md`` -- per method, the mean fwSegSNR of each look, the mean paired
+  difference from the oracle look with its 95 % interval over the repetitions, paired
   (none with one repetition), the DOA error distribution and the difference split by the
   size of the error, what the robot was given (the target selection policy, the number
   of talkers estimated or known) and the share of scenes steered at the wrong talker
@@ -32,14 +32,14 @@ import numpy as np
 import pandas as pd
 
 from sim.evaluate.asr import asr_table
-from sim.evaluate.steering import ROLE_GATE_DEG
+from sim.evaluate.looks import ROLE_GATE_DEG
 from sim.evaluate.tables import summary_table
 from sim.localize.selection import policy_label, selection_name
 from sim.stats import mean_interval
 from sim.study.report import write_report
 
-__all__ = ["steering_table", "paired_differences", "asr_steering_differences", "doa_summary",
-           "selection_summary", "write_steering_report"]
+__all__ = ["looks_table", "paired_differences", "asr_look_differences", "doa_summary",
+           "selection_summary", "write_looks_report"]
 
 #: DOA error thresholds of the report's distribution and split, deg.
 ERROR_BINS_DEG = (2.0, 5.0, 10.0, 20.0)
@@ -51,49 +51,49 @@ def _keys(df: pd.DataFrame) -> list[str]:
     return [k for k in ("repetition", *_KEYS) if k in df]
 
 
-def steering_table(tables: dict) -> pd.DataFrame:
-    """One scene table per steering mode ``{mode: DataFrame}`` as one table with a
-    ``steering`` column after the scene's keys."""
+def looks_table(tables: dict) -> pd.DataFrame:
+    """One scene table per look ``{look: DataFrame}`` as one table with a ``look``
+    column after the scene's keys."""
     parts = []
-    for mode, df in tables.items():
+    for look, df in tables.items():
         d = df.copy()
-        d.insert(len(_keys(d)), "steering", mode)
+        d.insert(len(_keys(d)), "look", look)
         parts.append(d)
     return pd.concat(parts, ignore_index=True)
 
 
-def _mode(scenes: pd.DataFrame, mode: str) -> pd.DataFrame:
-    return scenes[scenes.steering == mode].drop(columns="steering").reset_index(drop=True)
+def _look(scenes: pd.DataFrame, look: str) -> pd.DataFrame:
+    return scenes[scenes.look == look].drop(columns="look").reset_index(drop=True)
 
 
 def paired_differences(scenes: pd.DataFrame, methods, reference: str = "oracle", *,
                        column: str = "{}_db", unit: str = "db") -> pd.DataFrame:
-    """Per (mode other than ``reference``, channel): mean score of both, the mean
+    """Per (look other than ``reference``, channel): mean score of both, the mean
     scene-paired difference, its sample std over the scenes, its 95 % t interval over
     the repetitions, and the scenes and repetitions.
 
     The scenes of one repetition share its speech, tail and draws, so they are not
     independent: the unit is the repetition. Each repetition's mean of the
     scene-paired differences is one value, and the interval is
-    :func:`sim.stats.mean_interval` of those (paired: both steerings render the same
+    :func:`sim.stats.mean_interval` of those (paired: both looks render the same
     repetition's scenes). One repetition gives no interval (NaN bounds).
 
     ``column``: the scene table's column of a channel's score (default its fwSegSNR,
     ``<channel>_db``; ``"{}_keyword_accuracy"``: its keyword accuracy); ``unit``: the
     suffix of the output's score columns (``difference_<unit>``, ...)."""
     keys = _keys(scenes)
-    ref = _mode(scenes, reference).set_index(keys)
+    ref = _look(scenes, reference).set_index(keys)
     reps = (ref.index.get_level_values("repetition") if "repetition" in keys
             else np.zeros(len(ref), dtype=int))
     rows = []
-    for mode in [m for m in scenes.steering.unique() if m != reference]:
-        other = _mode(scenes, mode).set_index(keys).loc[ref.index]
+    for look in [m for m in scenes.look.unique() if m != reference]:
+        other = _look(scenes, look).set_index(keys).loc[ref.index]
         for ch in ["input", *methods]:
             r, o = ref[column.format(ch)], other[column.format(ch)]
             d = (o - r).to_numpy()
             per_rep = pd.Series(d).groupby(np.asarray(reps)).mean().to_numpy()
             iv = mean_interval(per_rep)
-            rows.append({"steering": mode, "channel": ch, "n_scenes": int(d.size),
+            rows.append({"look": look, "channel": ch, "n_scenes": int(d.size),
                          "n_repetitions": int(per_rep.size),
                          f"reference_{unit}": float(r.mean()),
                          f"steered_{unit}": float(o.mean()),
@@ -112,20 +112,20 @@ def _interval_cell(low: float, high: float, scale: float = 1.0, nd: int = 2) -> 
     return f"[{scale * low:+.{nd}f}, {scale * high:+.{nd}f}]"
 
 
-def asr_steering_differences(scenes: pd.DataFrame, methods) -> pd.DataFrame:
-    """Keyword accuracy (fraction) of each channel under every steering mode against
-    oracle steering, scene-paired (:func:`paired_differences` of
-    ``<channel>_keyword_accuracy``): both steerings recognise the same utterances of
+def asr_look_differences(scenes: pd.DataFrame, methods) -> pd.DataFrame:
+    """Keyword accuracy (fraction) of each channel under every look against the oracle
+    look, scene-paired (:func:`paired_differences` of
+    ``<channel>_keyword_accuracy``): both looks recognise the same utterances of
     the same scene, so only the look differs. The interval is over the repetitions
     (:func:`paired_differences`); none with one repetition."""
     return paired_differences(scenes, methods, column="{}_keyword_accuracy", unit="kwa")
 
 
 def _asr_lines(scenes, methods) -> list[str]:
-    d = asr_steering_differences(scenes, methods)
-    lines = ["Keyword accuracy (%) with each steering, and the scene-paired difference "
+    d = asr_look_differences(scenes, methods)
+    lines = ["Keyword accuracy (%) with each look, and the scene-paired difference "
              "(estimated - oracle, percentage points) with its 95 % t interval over the "
-             "repetitions, paired (`asr_steering_differences.csv`; per target: "
+             "repetitions, paired (`asr_look_differences.csv`; per target: "
              "`asr.csv`):", "",
              "| channel | scenes | repetitions | oracle | estimated | difference | "
              "95 % interval |", "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
@@ -173,10 +173,10 @@ def _selection_lines(doa: pd.DataFrame) -> list[str]:
             "`doa_errors.csv`). The gain tables above include every scene.", ""]
 
 
-def _split_lines(scenes, doa, methods, mode: str) -> list[str]:
+def _split_lines(scenes, doa, methods, look: str) -> list[str]:
     keys = _keys(scenes)
-    ref = _mode(scenes, "oracle").set_index(keys)
-    est = _mode(scenes, mode).set_index(keys).loc[ref.index]
+    ref = _look(scenes, "oracle").set_index(keys)
+    est = _look(scenes, look).set_index(keys).loc[ref.index]
     err = doa.set_index(keys).loc[ref.index, "error_deg"].to_numpy()
     lines = ["| target error | scenes | " + " | ".join(f"{m} difference / dB"
                                                      for m in methods) + " |",
@@ -195,14 +195,15 @@ def _split_lines(scenes, doa, methods, mode: str) -> list[str]:
     return lines
 
 
-def steering_markdown(scenes, doa, methods, name: str) -> str:
-    """``steering.md``: oracle against estimated steering (see the module docstring)."""
+def looks_markdown(scenes, doa, methods, name: str) -> str:
+    """``looks.md``: the oracle look against the estimated ones (see the module
+    docstring)."""
     lines = [f"# Steering from estimates, scenario {name}", ""]
-    if "oracle" not in set(scenes.steering):
-        lines += ["Only estimated steering was run: no oracle to compare with.", ""]
+    if "oracle" not in set(scenes.look):
+        lines += ["Only estimated looks were run: no oracle to compare with.", ""]
     else:
         pd_ = paired_differences(scenes, methods)
-        lines += ["Mean fwSegSNR over the scenes (dB), oracle and estimated steering, and "
+        lines += ["Mean fwSegSNR over the scenes (dB), oracle and estimated looks, and "
                   "the scene-paired difference (estimated - oracle) with its 95 % t interval "
                   "over the repetitions (each repetition's mean difference one value, "
                   "paired; none with one repetition); `oracle std` is the oracle's spread "
@@ -230,23 +231,23 @@ def steering_markdown(scenes, doa, methods, name: str) -> str:
     return "\n".join(lines)
 
 
-def write_steering_report(result, out_dir) -> list[Path]:
-    """Write the report files of a study with a ``steering`` column (see the module
+def write_looks_report(result, out_dir) -> list[Path]:
+    """Write the report files of a study with a ``look`` column (see the module
     docstring); returns the paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     plan, scenes = result.plan, result.scenes
-    modes = list(dict.fromkeys(scenes.steering))
+    looks = list(dict.fromkeys(scenes.look))
     files = []
-    summ = [summary_table(_mode(scenes, m), plan.methods, plan.metrics)
-            .drop(columns=["n_interferer_positions"]).assign(steering=m) for m in modes]
+    summ = [summary_table(_look(scenes, m), plan.methods, plan.metrics)
+            .drop(columns=["n_interferer_positions"]).assign(look=m) for m in looks]
     tables = {"fwsegsnr.csv": pd.concat(summ, ignore_index=True), "results.csv": scenes}
     if "asr" in plan.metrics:
-        tables["asr.csv"] = pd.concat([asr_table(_mode(result.asr_utterances, m),
+        tables["asr.csv"] = pd.concat([asr_table(_look(result.asr_utterances, m),
                                                  plan.methods, plan.seed)
-                                       .assign(steering=m) for m in modes], ignore_index=True)
-        if "oracle" in modes and len(modes) > 1:
-            tables["asr_steering_differences.csv"] = asr_steering_differences(
+                                       .assign(look=m) for m in looks], ignore_index=True)
+        if "oracle" in looks and len(looks) > 1:
+            tables["asr_look_differences.csv"] = asr_look_differences(
                 scenes, plan.methods)
     if result.doa is not None:
         tables["doa_errors.csv"] = result.doa
@@ -254,23 +255,23 @@ def write_steering_report(result, out_dir) -> list[Path]:
         for fname in ("fwsegsnr.csv", "asr.csv"):        # what the estimated rows were given
             if fname in tables:
                 t = tables[fname]
-                t["target_selection"] = np.where(t.steering == "estimated", sel, "")
+                t["target_selection"] = np.where(t.look == "estimated", sel, "")
     for fname, df in tables.items():
-        if "steering" in df and fname != "results.csv":
-            df = df[["steering"] + [c for c in df.columns if c != "steering"]]
+        if "look" in df and fname != "results.csv":
+            df = df[["look"] + [c for c in df.columns if c != "look"]]
         p = out / fname
         df.to_csv(p, index=False, float_format="%.6f")
         files.append(p)
     if result.doa is not None:
-        p = out / "steering.md"
-        p.write_text(steering_markdown(scenes, result.doa, plan.methods, plan.name))
+        p = out / "looks.md"
+        p.write_text(looks_markdown(scenes, result.doa, plan.methods, plan.name))
         files.append(p)
-    # the side-by-side tables above first, then each mode's full report (figures, page,
-    # audio through that mode's own designs): a failure there keeps the tables
-    mode_files = []
-    for mode in modes:
-        utts = None if result.asr_utterances is None else _mode(result.asr_utterances, mode)
-        audio = getattr(result, "mode_audio", {}).get(mode, result.audio)
-        mode_files += write_report(replace(result, scenes=_mode(scenes, mode),
-                                           asr_utterances=utts, audio=audio), out / mode)
-    return mode_files + files
+    # the side-by-side tables above first, then each look's full report (figures, page,
+    # audio through that look's own designs): a failure there keeps the tables
+    look_files = []
+    for look in looks:
+        utts = None if result.asr_utterances is None else _look(result.asr_utterances, look)
+        audio = getattr(result, "look_audio", {}).get(look, result.audio)
+        look_files += write_report(replace(result, scenes=_look(scenes, look),
+                                           asr_utterances=utts, audio=audio), out / look)
+    return look_files + files

@@ -1,12 +1,12 @@
-"""Closed-loop steering of the static study: looks localised from each scene's mixture.
+"""The static study's estimated looks: localised from each scene's mixture (closed loop).
 
-A robot has no oracle of its talker's direction. With ``study.steering: estimated``
+A robot has no oracle of its talker's direction. With ``study.looks: estimated``
 every scene's look is found from what the robot hears: the first
-``study.steering_duration_s`` of the scene's 12-channel *mixture* (target and every
+``study.look_duration_s`` of the scene's 12-channel *mixture* (target and every
 interferer through their RIRs, the microphone mismatch folded in, the sensor
 self-noise added where the scenario has it), localised with the head's nominal
 transfer functions (:func:`sim.localize.estimate.estimate_doa`, method
-``study.steering_method``, modes of ``study.steering_vote_frame_s`` frame
+``study.look_method``, modes of ``study.look_vote_frame_s`` frame
 votes). The target image alone is never used:
 the robot does not have it.
 
@@ -150,7 +150,7 @@ def _estimate_row(scene, look_est: Directions, detected: Detected, study,
         n_sources="known" if n_given is not None else "estimated",
         target_selection=study.target_selection,
         selected_role=selected_role(look_est, scene.look, interferers),
-        method=study.steering_method), look
+        method=study.look_method), look
 
 
 def estimated_looks(plan: StudyPlan, head, rirs, dry, study, grid_step_deg: float,
@@ -158,12 +158,12 @@ def estimated_looks(plan: StudyPlan, head, rirs, dry, study, grid_step_deg: floa
                     ) -> tuple[dict, pd.DataFrame]:
     """``({scene index: look}, doa table)``: every scene's look chosen from what the
     robot hears (see the module docstring); ``study`` is the scenario's study section
-    (``steering_method``, ``steering_duration_s``, ``steering_vote_frame_s``,
+    (``look_method``, ``look_duration_s``, ``look_vote_frame_s``,
     ``target_selection``, ``wake_s``, ``n_sources``), the search grid the
     ``grid_step_deg`` sphere grid. The truth is read after the choice, for the table
     (and by ``oracle``, which is given the identity)."""
     n_avail = len(next(iter(dry.values())))
-    n = min(n_avail, int(round(study.steering_duration_s * plan.fs)))
+    n = min(n_avail, int(round(study.look_duration_s * plan.fs)))
     n_wake = min(n_avail, int(round(study.wake_s * plan.fs)))
     grid = sphere_grid(grid_step_deg)
     looks, rows = {}, []
@@ -174,14 +174,14 @@ def estimated_looks(plan: StudyPlan, head, rirs, dry, study, grid_step_deg: floa
             if study.target_selection == "wake" else None
         given = 1 + len(s.interferers) if study.n_sources == "known" else None
         if study.target_selection == "oracle":           # the identity is given
-            detected = detect_sources(x, plan.fs, head, study.steering_method, grid,
-                                      vote_frame_s=study.steering_vote_frame_s,
+            detected = detect_sources(x, plan.fs, head, study.look_method, grid,
+                                      vote_frame_s=study.look_vote_frame_s,
                                       n_sources=given)
             look = oracle_choice(detected, s.look)
         else:
             look, detected = heard_look(x, wake, plan.fs, head, study.target_selection,
-                                        study.steering_method, grid,
-                                        study.steering_vote_frame_s, given)
+                                        study.look_method, grid,
+                                        study.look_vote_frame_s, given)
         row, looks[s.index] = _estimate_row(s, look, detected, study, given)
         rows.append(row)
         if progress is not None:
