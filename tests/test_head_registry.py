@@ -160,6 +160,9 @@ def test_a_plugin_head_model_from_a_scenario(clean_registries):
      "takes no parameter n (its parameters: n_ring)"),
     (dict(model="ring_array", params={"n_ring": 1}), "head.model: the ring_array head "
      "cannot be built: n_ring must be an integer in [2, 64]"),
+    (dict(model="ring_array", params={"n_ring": "six"}), "head.model: the ring_array head "
+     "cannot be built: n_ring must be an integer"),
+    (dict(model="ring_array", params={"n_ring": 2.5}), "n_ring must be an integer in"),
     (dict(model="ring_array", n_mics=5), "head.n_mics: is 5 but the ring_array head has "
      "8 microphones"),
     (dict(model="ring_array", layout="ears"), "head.layout: only used with models "
@@ -199,3 +202,13 @@ def test_a_failing_head_plugin_registers_nothing(tmp_path, clean_registries):
     msg = _err(d)
     assert "plugins: plugin" in msg and "RuntimeError: broken on purpose" in msg
     assert "half_done" not in HEAD_MODELS
+
+
+def test_a_plugin_builder_that_raises_anything_is_one_line(clean_registries):
+    @register_head_model("raises_type_error", description="fails with a TypeError")
+    def _bad(*, radius_m=None):
+        raise TypeError("unsupported operand")
+
+    msg = _err(_scenario(model="raises_type_error"))
+    assert "head.model: the raises_type_error head cannot be built: TypeError: " \
+           "unsupported operand" in msg

@@ -180,9 +180,11 @@ class HeadConfig(Section):
         except HeadOptionError as exc:
             raise Problems([((_KEY.get(exc.key, exc.key),), str(exc).splitlines()[0])]) \
                 from None
-        except ValueError as exc:
+        except Exception as exc:  # noqa: BLE001 (a plugin's builder: any failure, one line)
+            cause = str(exc).splitlines()[0] if str(exc) else ""
+            what = cause if isinstance(exc, ValueError) else f"{type(exc).__name__}: {cause}"
             raise Problems([(("model",), f"the {self.model} head cannot be built: "
-                             f"{str(exc).splitlines()[0]}")]) from None
+                             f"{what}")]) from None
         self._facts = facts                    # a private attribute: allowed when frozen
         if self.n_mics is not None and facts.n_mics is not None \
                 and self.n_mics != facts.n_mics:
