@@ -264,18 +264,18 @@ def _fake_detect(seen):
     return detect
 
 
-def test_estimated_steering_hears_the_noise_field(head, monkeypatch):
+def test_estimated_looks_hear_the_noise_field(head, monkeypatch):
     """The mixture (and the wake segment) the robot localises from holds the scored
     scene's own noise field, at its level re the target image."""
     import dataclasses
 
-    from sim.evaluate import steering
+    from sim.evaluate import looks
 
     d = _three()
-    d["study"]["steering"] = ["oracle", "estimated"]
+    d["study"]["looks"] = ["oracle", "estimated"]
     d["study"]["target_azimuths_deg"] = [90]
     sc = parse_scenario(d, base_dir=THREE.parent)
-    assert sc.noise and "estimated" in sc.study.steering       # loads now
+    assert sc.noise and "estimated" in sc.study.looks       # loads now
     plan = study_plan(sc, quick=True)
     n = 16000 * 2
     rng = np.random.default_rng(1)
@@ -287,12 +287,12 @@ def test_estimated_steering_hears_the_noise_field(head, monkeypatch):
     got = {}
     for tag, p in (("with", plan), ("without", dataclasses.replace(plan, noise_fields=()))):
         seen = []
-        monkeypatch.setattr(steering, "detect_sources", _fake_detect(seen))
-        steering.estimated_looks(p, head, rirs, dry, sc.study, 10.0)
+        monkeypatch.setattr(looks, "detect_sources", _fake_detect(seen))
+        looks.estimated_looks(p, head, rirs, dry, sc.study, 10.0)
         got[tag] = seen                 # per scene: the mixture, then the wake segment
     field = plan_field(head, plan, n)
     scales = field_scales(plan, dry, rirs, n)
-    m = min(n, int(round(sc.study.steering_duration_s * plan.fs)))
+    m = min(n, int(round(sc.study.look_duration_s * plan.fs)))
     k = int(round(sc.study.wake_s * plan.fs))
     for j, s in enumerate(plan.scenes):
         mix_f = got["with"][2 * j] - got["without"][2 * j]

@@ -12,16 +12,16 @@ Registered with::
         return directions                       # Directions of length n_sources
 
 its name may then be listed wherever a scenario names a localiser
-(``localization.methods``, ``study.steering_method``, ``motion.follow_method``), and
+(``localization.methods``, ``study.look_method``, ``motion.follow_method``), and
 every runner reaches it through :func:`sim.localize.estimate.estimate_doa` and
 :func:`sim.localize.estimate.estimate_doa_frames`: ``python -m sim.localize tasks``
-writes its rows beside ``srp_phat``'s, ``study.steering: estimated`` steers from it. A
+writes its rows beside ``srp_phat``'s, ``study.looks: estimated`` steers from it. A
 user's own localiser is the same decorator in a plugin file (``plugins:`` in a
 scenario, :mod:`sim.scenario.plugins`).
 
 Framewise estimates (the tasks, the moving study's ``follow_estimate``) call ``fn`` on
 every analysis frame (``frame_s`` long, every ``hop_s``); the votes of
-``study.steering_vote_frame_s`` call it with ``n_sources = 1`` per vote frame and weigh
+``study.look_vote_frame_s`` call it with ``n_sources = 1`` per vote frame and weigh
 every vote alike. A localiser that does better passes its own framewise estimator,
 ``frames(signals, fs, head, n_sources, grid, band_hz, *, frame_s, hop_s, refine, nfft)
 -> FrameEstimates``, and ``vote_weight(power) -> weight in [0, 1]`` (the share of a
@@ -34,6 +34,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Callable
+
+from sim.checks import unique_colour
 
 __all__ = ["LOCALIZERS", "Localizer", "register_localizer", "SPARE_COLOURS"]
 
@@ -115,15 +117,4 @@ def register_localizer(name: str, *, description: str, colour: str | None = None
 
 def _colour_for(name: str, colour: str | None) -> str:
     taken = {x.colour.lower(): x.name for x in LOCALIZERS.values()}
-    if colour is None:
-        free = [c for c in SPARE_COLOURS if c not in taken]
-        if not free:
-            raise ValueError(f"no spare colour left for localiser {name!r}: pass colour=...")
-        return free[0]
-    if not isinstance(colour, str) or not colour:
-        raise ValueError(f"colour of localiser {name!r} must be a matplotlib colour name, "
-                         f"got {colour!r}")
-    if colour.lower() in taken:
-        raise ValueError(f"colour {colour!r} of localiser {name!r} is already the colour of "
-                         f"{taken[colour.lower()]!r}; pass another")
-    return colour
+    return unique_colour(colour, taken, SPARE_COLOURS, f"localiser {name!r}")

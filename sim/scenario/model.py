@@ -18,7 +18,7 @@ from sim.scenario.generator_checks import (
 from sim.scenario.generators import SCENE_GENERATORS, default_generator
 from sim.scenario.head import HeadConfig
 from sim.scenario.localization import LocalizationConfig
-from sim.scenario.localization_checks import localization_problems, steering_problems
+from sim.scenario.localization_checks import localization_problems, look_problems
 from sim.scenario.montecarlo import MonteCarloConfig
 from sim.scenario.motion import MotionConfig, motion_problems
 from sim.scenario.noise import NoiseFieldConfig
@@ -172,7 +172,7 @@ class Scenario(Section):
         if not problems and self.localization is not None:
             problems += localization_problems(self)
         if not problems:
-            problems += steering_problems(self)
+            problems += look_problems(self)
         if "asr" in self.metrics and (self.study is None or self.motion is not None
                                       or self.robustness is not None):
             problems.append((("metrics",), "'asr' is scored by the study only (python -m "

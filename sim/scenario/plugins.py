@@ -1,12 +1,13 @@
 """User plugins: Python files or modules that register their own beamformers, metrics,
-localisers, room engines and scene generators.
+localisers, room engines, scene generators and head models.
 
 A scenario lists them under the top-level key ``plugins:`` (a path to a ``.py`` file,
 relative to the scenario, or an importable module name). Importing a plugin runs its
 ``@beamforming.register``, ``@sim.metrics.register_metric``,
 ``@sim.localize.register_localizer``, ``@sim.room.register_engine`` and
-``@sim.scenario.register_scene_generator`` decorators, so its methods, metrics,
-localisers, engines and scene generators are known by name to every runner. Each runner imports the
+``@sim.scenario.register_scene_generator`` and ``@sim.head.register_head_model``
+decorators, so its methods, metrics, localisers, engines, scene generators and head
+models are known by name to every runner. Each runner imports the
 scenario's plugins with :func:`import_plugins` in the main process (at load, so that the
 names are validated before any work) and in every worker, before any work.
 
@@ -26,6 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from beamforming.registry import METHODS
+from sim.head.registry import HEAD_MODELS
 from sim.localize.registry import LOCALIZERS
 from sim.metrics.registry import METRICS
 from sim.room.engines import ENGINES
@@ -37,7 +39,8 @@ __all__ = ["import_plugins", "resolve_plugin", "is_plugin_path", "PluginWarning"
 _IMPORTED: dict[str, str] = {}
 #: Every registry a plugin may extend (a failed import is rolled back in each).
 REGISTRIES = {"methods": METHODS, "metrics": METRICS, "localizers": LOCALIZERS,
-              "engines": ENGINES, "scene generators": SCENE_GENERATORS}
+              "engines": ENGINES, "scene generators": SCENE_GENERATORS,
+              "head_models": HEAD_MODELS}
 
 
 class PluginWarning(UserWarning):
@@ -145,4 +148,5 @@ def import_plugins(specs: Sequence[str], *, source: str = "<plugins>",
                 f"{source}: plugins: plugin {spec!r} registered nothing (decorate its "
                 "functions with @beamforming.register, @sim.metrics.register_metric, "
                 "@sim.localize.register_localizer, @sim.room.register_engine or "
-                "@sim.scenario.register_scene_generator, or remove it from plugins:)", PluginWarning, spec, 0)
+                "@sim.scenario.register_scene_generator or @sim.head.register_head_model, "
+                "or remove it from plugins:)", PluginWarning, spec, 0)
