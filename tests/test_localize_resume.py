@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 import sim.localize.__main__ as cli
-from sim.locata.resume import MARKER
+import sim.locata.task_runs as task_runs
+from sim.locata.resume import MARKER, ROWS, STARTED
 
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = ROOT / "scenarios" / "locata_tasks.yaml"
@@ -70,7 +71,8 @@ def test_rerunning_one_task_keeps_the_others_in_the_table(finished, tmp_path, mo
     tmp, src = finished
     out = _copy(src, tmp_path / "out")
     before = pd.read_csv(out / "table.csv")
-    (out / "task2" / MARKER).unlink()               # task 2 as if interrupted
+    (out / "task2" / MARKER).unlink()               # task 2 as if interrupted before
+    (out / "task2" / STARTED).unlink()              # its realisations began
     calls = _counting(monkeypatch)
     assert cli.main(["tasks", str(tmp / "tasks.yaml"), "--task", "2", "--out", str(out)]) == 0
     assert calls == [2]                             # only the unfinished task
@@ -100,3 +102,42 @@ def test_changed_scenario_recomputes_and_stale_folders_are_named(finished, tmp_p
     err = capsys.readouterr().err
     assert "task2: left out of" in err and "another scenario or code" in err, err
     assert sorted(pd.read_csv(out / "table.csv")["task"].unique()) == [1]
+
+
+def test_a_task_interrupted_in_its_realisations_resumes_after_the_last_render(
+        finished, tmp_path, monkeypatch):
+    tmp, src = finished
+    out = _copy(src, tmp_path / "out")
+    full = pd.read_csv(out / "task1" / ROWS)
+    assert sorted(full.realisation.unique()) == [0, 1, 2, 3, 4]   # the default 5
+    before = {f: (out / f).read_bytes() for f in ("table.csv", "locata.csv",
+                                                  "locata_realisations.csv")}
+    (out / "task1" / MARKER).unlink()               # interrupted after 2 realisations
+    full[full.realisation < 2].to_csv(out / "task1" / ROWS, index=False, float_format="%.5f")
+    calls = _counting(monkeypatch)
+    renders = []
+    real = task_runs.render_task
+
+    def render(sc, t, room_head=None):
+        renders.append((t.task, sc.seed))
+        return real(sc, t, room_head=room_head)
+    monkeypatch.setattr(task_runs, "render_task", render)
+    assert cli.main(["tasks", str(tmp / "tasks.yaml"), "--task", "1", "2",
+                     "--out", str(out)]) == 0
+    assert calls == []                               # the first outputs kept
+    assert [t for t, _ in renders] == [1, 1, 1]      # realisations 2, 3, 4 only
+    assert len(set(s for _, s in renders)) == 3
+    after = {f: (out / f).read_bytes() for f in before}
+    assert after == before                           # same bytes as the run in one go
+    assert (out / "task1" / MARKER).is_file()
+
+
+def test_a_started_folder_of_another_scenario_is_not_resumed(finished, tmp_path,
+                                                             monkeypatch):
+    _, src = finished
+    out = _copy(src, tmp_path / "out")
+    (out / "task1" / MARKER).unlink()
+    changed = _yaml(tmp_path, gate_deg=20.0)
+    calls = _counting(monkeypatch)
+    assert cli.main(["tasks", str(changed), "--task", "1", "--out", str(out)]) == 0
+    assert calls == [1]                              # computed again from the start

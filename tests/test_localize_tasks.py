@@ -131,7 +131,7 @@ def test_ctrl_c_is_130_and_names_the_finished_work(tmp_path, capsys, monkeypatch
     monkeypatch.setattr(cli, "render_task", interrupted)
     assert main(["tasks", str(TASKS), "--task", "1", "--out", str(tmp_path)]) == 130
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["sim.localize: interrupted; no task finished"]
+    assert len(err) == 1 and err[0].startswith("sim.localize: interrupted; no task finished")
 
 
 def test_every_option_states_its_default():

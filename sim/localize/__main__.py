@@ -20,7 +20,8 @@ per method, mismatch and realisation; ``DIR/locata_realisations.csv`` all of the
 ``DIR/locata.csv`` each measure's mean with its 95 % interval over the realisations. The
 number of talkers is never given. A rerun into DIR resumes: a task whose folder is
 finished with the same scenario, code, realisations and mismatch is kept, not
-recomputed (:mod:`sim.locata.resume`).
+recomputed, and a task interrupted during its realisations resumes after the last
+render written (:mod:`sim.locata.resume`).
 
 ``scenes`` localises scenes of a study scenario (all, or those given): the target's
 reverberant image alone (one source) and the mixture (two; by default
@@ -44,10 +45,13 @@ from sim.localize.estimate import AUTO
 from sim.localize.registry import LOCALIZERS
 from sim.locata.figures import plot_task
 from sim.locata.resume import (
+    ROWS,
     code_fingerprint_of_tasks,
     collect_tables,
     is_finished,
     mark_finished,
+    mark_started,
+    resumable_rows,
     task_fingerprint,
 )
 from sim.locata.scenes import localise_scene, scene_counts
@@ -118,31 +122,43 @@ def _tasks(args) -> int:
     try:
         for t in tasks:
             d = out / f"task{t.task}"
-            if is_finished(d, prints[t.task]) and (d / "locata_realisations.csv").is_file():
+            if is_finished(d, prints[t.task]) and (d / ROWS).is_file():
                 print(f"task {t.task}: finished in {d} (same scenario and code), kept")
-                locata.append(pd.read_csv(d / "locata_realisations.csv"))
+                locata.append(pd.read_csv(d / ROWS))
                 done.append(t.task)
                 continue
-            render = render_task(sc, t)
-            doa, trk = score_task(render, cfg)
-            table = summary_table(doa, trk)
-            d = writable_dir(d, "--out")        # made once its work is done: no empty folder
-            doa.to_csv(d / "doa.csv", index=False, float_format="%.4f")
-            trk.to_csv(d / "tracking.csv", index=False, float_format="%.4f")
-            table.to_csv(d / "table.csv", index=False, float_format="%.4f")
-            plot_task(d / "doa.png", doa, trk, f"task {t.task}: {', '.join(t.sources)}"
-                      f"{', moving' if t.moving_sources else ''}"
-                      f"{', moving head' if t.moving_head else ''}")
-            locata.append(run_task(sc, t, lambda r: score_task(r, cfg), args.realisations,
-                                   MISMATCHES if args.mismatch else MISMATCHES[:1],
-                                   first=(render, trk), save=d / "locata_realisations.csv"))
+            kept = resumable_rows(d, prints[t.task])
+            first = None
+            if kept is None:
+                render = render_task(sc, t)
+                doa, trk = score_task(render, cfg)
+                table = summary_table(doa, trk)
+                d = writable_dir(d, "--out")    # made once its work is done: no empty folder
+                doa.to_csv(d / "doa.csv", index=False, float_format="%.4f")
+                trk.to_csv(d / "tracking.csv", index=False, float_format="%.4f")
+                table.to_csv(d / "table.csv", index=False, float_format="%.4f")
+                plot_task(d / "doa.png", doa, trk, f"task {t.task}: {', '.join(t.sources)}"
+                          f"{', moving' if t.moving_sources else ''}"
+                          f"{', moving head' if t.moving_head else ''}")
+                mark_started(d, prints[t.task], t.task)
+                first = (render, trk)
+            else:
+                print(f"task {t.task}: resuming in {d} ({len(kept)} rows of its "
+                      "realisations kept)")
+            run_task(sc, t, lambda r: score_task(r, cfg), args.realisations,
+                     MISMATCHES if args.mismatch else MISMATCHES[:1],
+                     first=first, save=d / ROWS, done=kept)
+            # read back as written, so that a resumed run gives the same bytes
+            locata.append(pd.read_csv(d / ROWS))
             mark_finished(d, prints[t.task], t.task)
             done.append(t.task)
             print(f"task {t.task}: wrote {d}/doa.csv, tracking.csv, table.csv, doa.png, "
                   "locata_realisations.csv")
     except KeyboardInterrupt:
-        raise Interrupted(f"finished tasks {done} are in {out} (a rerun keeps them)"
-                          if done else "no task finished") from None
+        raise Interrupted(f"finished tasks {done} are in {out} (a rerun keeps them, and "
+                          "resumes an unfinished task's realisations)" if done else
+                          f"no task finished (a rerun into {out} resumes the realisations "
+                          "already written)") from None
     table, left = collect_tables(out, prints)          # every finished folder present
     for k, why in left.items():
         print(f"task{k}: left out of {out / 'table.csv'}: {why}", file=sys.stderr)

@@ -8,7 +8,11 @@ the task's scenario (:func:`sim.locata.tasks.task_scenario`, the localisation se
 without the list of the other tasks, the task itself) and the code (every source file of
 ``sim`` and ``beamforming``, :func:`sim.cache.code_fingerprint`: any change of the code
 recomputes, which is conservative but never stale). A rerun skips a finished task;
-one interrupted, changed or made by other code is computed again.
+one changed or made by other code is computed again. One interrupted while it ran its
+realisations resumes there: its ``started.json`` (:data:`STARTED`, written once the
+first four outputs exist) holds the same fingerprint, so the first outputs and the rows
+of ``locata_realisations.csv`` (rewritten after every render) are kept
+(:func:`resumable_rows`) and only the missing (realisation, mismatch) renders are made.
 
 The top-level ``DIR/table.csv`` is made from every finished folder present
 (:func:`collect_tables`), so rerunning some tasks into a folder that holds all six keeps
@@ -27,13 +31,18 @@ import pandas as pd
 
 from sim.cache import code_fingerprint
 
-__all__ = ["OUTPUTS", "MARKER", "code_fingerprint_of_tasks", "task_fingerprint", "is_finished", "mark_finished",
-           "task_folders", "collect_tables"]
+__all__ = ["OUTPUTS", "MARKER", "STARTED", "ROWS", "code_fingerprint_of_tasks",
+           "task_fingerprint", "is_finished", "mark_finished", "mark_started",
+           "resumable_rows", "task_folders", "collect_tables"]
 
 #: The outputs of a finished task folder.
 OUTPUTS = ("doa.csv", "tracking.csv", "table.csv", "doa.png")
 #: The file that marks a task folder finished (written last).
 MARKER = "done.json"
+#: The file that marks a task's first outputs written (its realisations under way).
+STARTED = "started.json"
+#: The rows of the realisations, rewritten after every render.
+ROWS = "locata_realisations.csv"
 _FOLDER = re.compile(r"task(\d+)$")
 
 
@@ -81,6 +90,34 @@ def mark_finished(folder, fingerprint: str, task: int) -> Path:
                    + "\n")
     tmp.replace(p)
     return p
+
+
+def mark_started(folder, fingerprint: str, task: int) -> Path:
+    """Write ``started.json``: the first outputs exist, made with ``fingerprint``."""
+    p = Path(folder) / STARTED
+    tmp = p.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps({"task": int(task), "fingerprint": fingerprint}, indent=1)
+                   + "\n")
+    tmp.replace(p)
+    return p
+
+
+def resumable_rows(folder, fingerprint: str) -> pd.DataFrame | None:
+    """The realisation rows an interrupted run of the task left in ``folder`` (empty
+    when it wrote none yet), or None when the folder cannot be resumed (its first
+    outputs missing, or made with another fingerprint)."""
+    folder = Path(folder)
+    try:
+        m = json.loads((folder / STARTED).read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(m, dict) or m.get("fingerprint") != fingerprint or not all(
+            (folder / f).is_file() and (folder / f).stat().st_size for f in OUTPUTS):
+        return None
+    try:
+        return pd.read_csv(folder / ROWS)
+    except (OSError, ValueError, pd.errors.EmptyDataError):
+        return pd.DataFrame()
 
 
 def task_folders(out) -> dict[int, Path]:

@@ -38,7 +38,8 @@ from sim.signals.perturb import perturb_mic_positions
 from sim.stats import mean_interval
 
 __all__ = ["AZIMUTH_JITTER_DEG", "DISTANCE_JITTER_M", "MISMATCHES", "Mismatch",
-           "realisation_scenario", "mismatched_head", "locata_rows", "interval_table"]
+           "realisation_scenario", "mismatched_head", "locata_rows", "interval_table",
+           "run_task"]
 
 #: A realisation moves each talker's azimuth by at most this, deg (uniform).
 AZIMUTH_JITTER_DEG = 10.0
@@ -154,17 +155,24 @@ def interval_table(rows: pd.DataFrame, keys=("task", "method", "mismatch")) -> p
 
 
 def run_task(scenario, task, score, realisations: int, mismatches=MISMATCHES,
-             progress=None, first=None, save=None) -> pd.DataFrame:
+             progress=None, first=None, save=None, done=None) -> pd.DataFrame:
     """LOCATA's measures of ``task`` per realisation and mismatch, one row each per
     method; ``score(render) -> (doa, tracking)`` (:func:`sim.locata.tasks.score_task`
     with the section's settings); ``first``: ``(render, tracking)`` of realisation 0
     without mismatch, already computed; ``save``: a CSV path rewritten after every
-    render (an interrupted run keeps its finished rows)."""
-    rows = []
+    render (an interrupted run keeps its finished rows); ``done``: the rows of an
+    interrupted run of the same task, scenario and code (that ``save`` file read back):
+    the (realisation, mismatch) pairs it holds are kept, not rendered again."""
+    rows, have = [], set()
+    if done is not None and len(done):
+        rows = done.to_dict("records")
+        have = {(int(r), str(m)) for r, m in zip(done.realisation, done.mismatch)}
     nominal = build_head(scenario)
     for r in range(int(realisations)):
         sc = realisation_scenario(scenario, r)
         for mm in mismatches:
+            if (r, mm.name) in have:
+                continue
             head, rms = mismatched_head(nominal, mm, derive_seed(sc.seed, "mismatch", mm.name))
             if first is not None and r == 0 and mm.name == "none":
                 render, trk = first
