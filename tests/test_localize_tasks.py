@@ -37,6 +37,32 @@ def test_the_six_tasks_pose_what_locata_poses():
             sub.scene(0)                      # the subset still expands to a scene
 
 
+def test_the_head_of_tasks_5_and_6_translates_as_well_as_rotates():
+    from sim.scene.moving import scene_schedule
+
+    sc = load_scenario(TASKS)
+    for t in sc.localization.tasks:
+        sub = task_scenario(sc, t)
+        if sub.motion is None:
+            continue
+        n = 3 * sc.fs
+        sch = scene_schedule(sub, sub.scene(0), n, np.asarray(sub.head.position_m))
+        moved = sch.head_positions[-1] - sch.head_positions[0]
+        turned = np.rad2deg(sch.head_angles[-1, 0] - sch.head_angles[0, 0])
+        if t.task in (5, 6):        # 0.15 m/s along (0.3, 0.3, 0) m: 0.42 m in 2.8 s
+            np.testing.assert_allclose(moved, [0.3, 0.3, 0.0], atol=0.02)
+            assert abs(turned) > 30.0
+            # the head frame's truth follows the translation, not only the rotation
+            d, _ = sch.directions(t.sources[0])
+            v = sch.sources[t.sources[0]][-1] - sch.head_positions[0]      # unmoved head
+            vh = sch.head_rotations[-1].T @ v
+            assert np.rad2deg(np.arccos(np.clip(d.vectors[-1] @ vh / np.linalg.norm(vh),
+                                                -1, 1))) > 5.0
+        else:
+            np.testing.assert_allclose(moved, 0.0, atol=1e-12)
+            assert turned == 0.0
+
+
 def test_unknown_task_source_is_one_line():
     d = yaml.safe_load(TASKS.read_text())
     d["localization"]["tasks"] = [{"task": 1, "sources": ["nobody"]}]
@@ -73,8 +99,9 @@ def test_one_task_end_to_end(tmp_path, capsys):
     degrees in every active frame (measured 0.5-0.9 deg mean on 4 s, table in
     docs/measurements.md)."""
     out = tmp_path / "out"
-    assert main(["tasks", str(_short_yaml(tmp_path)), "--task", "1", "--out", str(out),
-                 "--realisations", "2"]) == 0
+    # --duration and --method stand for the section's duration_s and methods
+    assert main(["tasks", str(TASKS), "--task", "1", "--out", str(out), "--realisations",
+                 "2", "--duration", "1.5", "--method", "srp_phat", "srp_phat_freefield"]) == 0
     doa = pd.read_csv(out / "task1" / "doa.csv")
     for col in ("task", "scene", "frame_s", "source", "true_azimuth_deg", "true_theta_deg",
                 "est_azimuth_deg", "est_theta_deg", "error_deg", "method"):
@@ -90,6 +117,7 @@ def test_one_task_end_to_end(tmp_path, capsys):
     assert "task 1: wrote" in capsys.readouterr().out
     runs = pd.read_csv(out / "locata_realisations.csv")
     assert sorted(set(runs.realisation)) == [0, 1] and set(runs.mismatch) == {"none"}
+    assert set(runs.duration_s) == {1.5}
     iv = pd.read_csv(out / "locata.csv").set_index("method")
     for m in ("probability_of_detection", "false_alarm_rate_hz", "track_latency_s",
               "swap_rate_hz", "fragmentation_rate_hz", "azimuth_error_deg",
@@ -113,6 +141,10 @@ def test_one_task_end_to_end(tmp_path, capsys):
     (["scenes", str(TASKS), "--out", "{tmp}"], "needs a 'study' grid"),
     (["scenes", str(ROOT / "scenarios" / "two_speaker.yaml"), "--vote-frame", "5", "--out",
       "{tmp}"], "--vote-frame must lie in (0, duration / 2 = 2] s, got 5"),
+    (["tasks", str(TASKS), "--duration", "0.1", "--out", "{tmp}"],
+     "--duration must lie in [frame_s = 0.5, 60] s, got 0.1"),
+    (["tasks", str(TASKS), "--method", "srp_phat", "beamscan", "--out", "{tmp}"],
+     "--method beamscan: not a localiser; pass names of srp_phat"),
     (["tasks"], "the following arguments are required"),
 ])
 def test_cli_errors_are_one_line(argv, message, tmp_path, capsys):

@@ -3,7 +3,7 @@
 Usage::
 
     python -m sim.localize tasks SCENARIO --out DIR [--task K ...] [--realisations R]
-                                 [--mismatch]
+                                 [--mismatch] [--duration S] [--method NAME ...]
     python -m sim.localize scenes SCENARIO --out DIR [--scene K ...] [--duration S]
 
 ``tasks`` runs the tasks of the scenario's ``localization`` section (all, or those
@@ -78,6 +78,11 @@ def _parser() -> Parser:
                    help="realisations per task (speech, tail, positions; default 5)")
     t.add_argument("--mismatch", action="store_true",
                    help="also render with perturbed heads (model mismatch; default: off)")
+    t.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="seconds of speech per task (default: the section's duration_s)")
+    t.add_argument("--method", nargs="+", default=None, metavar="NAME",
+                   help="localisers, names of sim.localize.LOCALIZERS (default: the "
+                   "section's methods)")
     s = sub.add_parser("scenes", help="localise the scenes of a study scenario")
     s.add_argument("scenario", help="study scenario YAML file")
     s.add_argument("--out", required=True, type=output_dir, help="output directory (required)")
@@ -103,6 +108,21 @@ def _tasks(args) -> int:
         raise ValueError(f"{args.scenario}: has no 'localization' section (see "
                          "scenarios/locata_tasks.yaml)")
     cfg = sc.localization
+    upd = {}
+    if args.duration is not None:
+        if not cfg.frame_s <= args.duration <= _MAX_DURATION_S:
+            raise ValueError(f"--duration must lie in [frame_s = {cfg.frame_s:g}, "
+                             f"{_MAX_DURATION_S:g}] s, got {args.duration:g}")
+        upd["duration_s"] = float(args.duration)
+    if args.method is not None:
+        bad = [m for m in args.method if m not in LOCALIZERS]
+        if bad:
+            raise ValueError(f"--method {bad[0]}: not a localiser; pass names of "
+                             f"{', '.join(LOCALIZERS)}")
+        upd["methods"] = list(dict.fromkeys(args.method))
+    if upd:                     # part of the task's scenario, so of its fingerprint too
+        cfg = cfg.model_copy(update=upd)
+        sc = sc.model_copy(update={"localization": cfg})
     known = {t.task: t for t in cfg.tasks}
     wanted = args.task or list(known)
     bad = [k for k in wanted if k not in known]

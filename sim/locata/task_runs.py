@@ -181,7 +181,8 @@ def run_task(scenario, task, score, realisations: int, mismatches=MISMATCHES,
                 _, trk = score(render)
             for row in locata_rows(render, trk, scenario.localization):
                 rows.append(dict(row, realisation=r, mismatch=mm.name,
-                                 mismatch_rms_mm=1e3 * rms))
+                                 mismatch_rms_mm=1e3 * rms,
+                                 duration_s=float(scenario.localization.duration_s)))
             if save is not None:
                 pd.DataFrame(rows).to_csv(save, index=False, float_format="%.5f")
             if progress is not None:
