@@ -20,7 +20,7 @@ The mean over the tasks is taken per realisation before the interval: realisatio
 tasks, are the independent units. Run from the repository root::
 
     PYTHONPATH=. python tools/locata_report.py DIR [--reports reports/localisation]
-        [--name locata_tasks] [--command "the command that made DIR"]
+        [--name locata_tasks] [--command "the command that made DIR"] [--scenario YAML]
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from sim.locata.task_runs import MEASURES
 from sim.stats import mean_interval
 
 __all__ = ["LABELS", "interval_text", "mismatch_summary", "tasks_table", "mismatch_table",
-           "report_markdown", "plot_mismatch", "main"]
+           "findings", "task_lines", "report_markdown", "plot_mismatch", "main"]
 
 #: Column headers of the measures, in the order of the tables.
 LABELS = {"ospa_p1_deg": "OSPA p=1 (deg)", "ospa_p5_deg": "OSPA p=5 (deg)",
@@ -144,7 +144,7 @@ def _pairs(methods) -> list[tuple[str, str]]:
     return [(m, f"{m}_freefield") for m in methods if f"{m}_freefield" in methods]
 
 
-def _findings(runs: pd.DataFrame, summary: pd.DataFrame) -> list[str]:
+def findings(runs: pd.DataFrame, summary: pd.DataFrame) -> list[str]:
     """Sentences computed from the tables."""
     lines = []
     per = _per_realisation(runs)
@@ -174,12 +174,27 @@ def _findings(runs: pd.DataFrame, summary: pd.DataFrame) -> list[str]:
     return lines
 
 
+def task_lines(scenario) -> list[str]:
+    """What each task of a scenario's ``localization`` section poses, one line each."""
+    out = []
+    for t in scenario.localization.tasks:
+        what = [f"{len(t.sources)} talker{'s' if len(t.sources) > 1 else ''} "
+                f"({', '.join(t.sources)})", "moving" if t.moving_sources else "static"]
+        what.append("the head turning and walking" if t.moving_head else "the head still")
+        out.append(f"- task {t.task}: {', '.join(what)}")
+    return out
+
+
 def report_markdown(iv: pd.DataFrame, runs: pd.DataFrame, summary: pd.DataFrame,
-                    command: str | None = None) -> str:
-    """The Markdown report (every number from ``iv``, ``runs`` and ``summary``)."""
+                    command: str | None = None, scenario=None) -> str:
+    """The Markdown report (every number from ``iv``, ``runs`` and ``summary``;
+    ``scenario``: the run's, for what each task poses)."""
     n_r = sorted(set(int(x) for x in iv.realisations))
     tasks = sorted(set(int(x) for x in runs.task))
+    dur = sorted(set(float(x) for x in runs.duration_s)) if "duration_s" in runs else []
     parts = ["# LOCATA-style tasks: LOCATA's measures over realisations\n",
+             (f"{'/'.join(f'{d:g}' for d in dur)} s of speech per task and realisation. "
+              if dur else "") +
              f"Tasks {', '.join(map(str, tasks))}; methods "
              f"{', '.join(f'`{m}`' for m in dict.fromkeys(runs.method))}; mismatches "
              f"{', '.join(f'`{m}`' for m in dict.fromkeys(runs.mismatch))}; "
@@ -193,6 +208,8 @@ def report_markdown(iv: pd.DataFrame, runs: pd.DataFrame, summary: pd.DataFrame,
              "`locata_tasks.csv` and `locata_tasks_realisations.csv`.\n"]
     if command:
         parts.append(f"Run: `{command}`\n")
+    if scenario is not None:
+        parts.append("\n".join(task_lines(scenario)) + "\n")
     if max(n_r) < 2:
         parts.append("One realisation: no interval is stated.\n")
     parts += ["## Nominal head\n", tasks_table(iv, "none"),
@@ -200,7 +217,7 @@ def report_markdown(iv: pd.DataFrame, runs: pd.DataFrame, summary: pd.DataFrame,
               "Mean over the tasks per realisation, 95 % t interval over the "
               "realisations; the change is paired (mismatched minus nominal on the same "
               "realisation).\n\n", mismatch_table(summary), "\n## Findings\n",
-              "\n".join(_findings(runs, summary)) + "\n",
+              "\n".join(findings(runs, summary)) + "\n",
               "\n## Every task, method and mismatch\n", tasks_table(iv, None)]
     return "\n".join(p.rstrip("\n") + "\n" for p in parts)
 
@@ -253,8 +270,23 @@ def main(argv=None) -> int:
                    help="stem of the report files (default locata_tasks)")
     p.add_argument("--command", default=None, help="the command that made RUN (quoted "
                    "in the report; default: none)")
+    p.add_argument("--scenario", default=None, help="the run's scenario YAML (what each "
+                   "task poses goes in the report; default: not stated)")
     a = p.parse_args(argv)
     run, rep = Path(a.run), Path(a.reports)
+    scenario = None
+    if a.scenario is not None:
+        from sim.scenario import ScenarioError, load_scenario
+        try:
+            scenario = load_scenario(a.scenario)
+        except (ScenarioError, OSError, ValueError) as e:
+            print(f"tools/locata_report.py: --scenario {a.scenario}: {e}".splitlines()[0],
+                  file=sys.stderr)
+            return 2
+        if scenario.localization is None:
+            print(f"tools/locata_report.py: --scenario {a.scenario} has no 'localization' "
+                  "section; pass the scenario of the run", file=sys.stderr)
+            return 2
     for f in ("locata.csv", "locata_realisations.csv"):
         if not (run / f).is_file():
             print(f"tools/locata_report.py: {run / f} is missing; pass the --out folder of "
@@ -268,7 +300,8 @@ def main(argv=None) -> int:
     summary = mismatch_summary(runs)
     summary.to_csv(rep / "locata_mismatch.csv", index=False, float_format="%.5f")
     plot_mismatch(rep / "locata_mismatch.png", summary)
-    (rep / f"{a.name}.md").write_text(report_markdown(iv, runs, summary, a.command),
+    (rep / f"{a.name}.md").write_text(report_markdown(iv, runs, summary, a.command,
+                                                      scenario),
                                       encoding="utf-8")
     print(f"wrote {rep}/{a.name}.csv, {a.name}_realisations.csv, {a.name}.md, "
           "locata_mismatch.csv, locata_mismatch.png")

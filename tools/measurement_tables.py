@@ -181,6 +181,37 @@ def design_table(reports: Path) -> str:
     return "\n".join(rows) + "\n"
 
 
+def _locata(reports: Path, name: str) -> pd.DataFrame:
+    return pd.read_csv(reports / "localisation" / name)
+
+
+def locata_tasks_table(reports: Path) -> str:
+    """LOCATA's measures of every task and method on the nominal head, each with its
+    95 % interval over the realisations (``reports/localisation/locata_tasks.csv``,
+    written by ``tools/locata_report.py``)."""
+    from tools.locata_report import tasks_table
+
+    return tasks_table(_locata(reports, "locata_tasks.csv"), "none")
+
+
+def locata_mismatch_table(reports: Path) -> str:
+    """The measures over the tasks per method and model mismatch, and their paired
+    change from the nominal head (``reports/localisation/locata_mismatch.csv``)."""
+    from tools.locata_report import mismatch_table
+
+    return mismatch_table(_locata(reports, "locata_mismatch.csv"))
+
+
+def locata_findings(reports: Path) -> str:
+    """The sentences of ``tools/locata_report.py`` on the head-related against the
+    free-field methods and on the largest mismatch, computed from
+    ``reports/localisation/locata_tasks_realisations.csv``."""
+    from tools.locata_report import findings
+
+    return "\n".join(findings(_locata(reports, "locata_tasks_realisations.csv"),
+                              _locata(reports, "locata_mismatch.csv"))) + "\n"
+
+
 #: name -> (function, the report it reads, relative to reports/)
 TABLES = {
     "study": (study_table, "fwsegsnr.csv"),
@@ -192,6 +223,9 @@ TABLES = {
     "asr": (asr_table, "asr/asr.csv"),
     "asr_differences": (asr_differences_table, "asr/asr_differences.csv"),
     "design": (design_table, "design/rlsfi_2d_measures.csv"),
+    "locata_tasks": (locata_tasks_table, "localisation/locata_tasks.csv"),
+    "locata_mismatch": (locata_mismatch_table, "localisation/locata_mismatch.csv"),
+    "locata_findings": (locata_findings, "localisation/locata_tasks_realisations.csv"),
 }
 
 
