@@ -106,3 +106,52 @@ def test_cli_writes_the_reports_and_refuses_a_missing_run(tmp_path, capsys):
     again = (rep / "locata_tasks.md").read_bytes()
     assert lr.main([str(run), "--reports", str(rep)]) == 0
     assert (rep / "locata_tasks.md").read_bytes() == again               # same bytes
+
+
+def test_two_runs_of_other_methods_go_together_and_a_duplicate_is_refused(tmp_path,
+                                                                          capsys):
+    runs = _runs()
+    for name, methods in (("a", ["srp_phat"]), ("b", ["srp_phat_freefield"])):
+        d = tmp_path / name
+        d.mkdir()
+        part = runs[runs.method.isin(methods)]
+        part.to_csv(d / "locata_realisations.csv", index=False)
+        interval_table(part).to_csv(d / "locata.csv", index=False)
+    rep = tmp_path / "rep"
+    assert lr.main([str(tmp_path / "a"), str(tmp_path / "b"), "--reports", str(rep)]) == 0
+    s = pd.read_csv(rep / "locata_mismatch.csv")
+    assert sorted(s.method.unique()) == sorted(METHODS) and set(s.tasks) == {2}
+    assert "minus `srp_phat_freefield`" in (rep / "locata_tasks.md").read_text()
+    assert lr.main([str(tmp_path / "a"), str(tmp_path / "a"), "--reports", str(rep)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is in more than one of" in err[0]
+
+
+def test_the_report_says_what_each_task_poses():
+    from sim.scenario import load_scenario
+
+    lines = lr.task_lines(load_scenario(ROOT / "scenarios" / "locata_tasks.yaml"))
+    assert lines[0] == "- task 1: 1 talker (talker1), static, the head still"
+    assert lines[5] == ("- task 6: 2 talkers (talker1, talker2), moving, the head turning "
+                        "and walking")
+
+
+def test_the_docs_tables_come_from_the_reports_and_follow_them(tmp_path):
+    from tools import measurement_tables as mt
+
+    runs = _runs()
+    run = tmp_path / "run"
+    run.mkdir()
+    runs.to_csv(run / "locata_realisations.csv", index=False)
+    interval_table(runs).to_csv(run / "locata.csv", index=False)
+    reports = tmp_path / "reports"
+    assert lr.main([str(run), "--reports", str(reports / "localisation")]) == 0
+    before = [f(reports) for f in (mt.locata_tasks_table, mt.locata_mismatch_table,
+                                   mt.locata_findings)]
+    assert before[0].count("\n") == 2 + 4 and before[1].count("\n") == 2 + 4
+    assert "head-related" in before[2]
+    csv = reports / "localisation" / "locata_tasks.csv"
+    df = pd.read_csv(csv)
+    df.loc[0, "ospa_p1_deg"] += 0.01                 # a report moved: its table moves
+    df.to_csv(csv, index=False)
+    assert mt.locata_tasks_table(reports) != before[0]

@@ -4,7 +4,8 @@
 ``locata_realisations.csv`` (one row per task, method, mismatch and realisation:
 LOCATA's measures of that render, :mod:`sim.locata.task_runs`) and ``locata.csv``
 (each measure's mean over the realisations with its 95 % t interval). This tool copies
-both into ``reports/localisation/`` and writes, from them only,
+both into ``reports/localisation/`` (the rows of several such folders together, e.g.
+runs of other methods) and writes, from them only,
 
 * ``locata_tasks.md``: the measures of every task and method with their intervals, on
   the nominal head and under every model mismatch, and the summary over the tasks;
@@ -19,14 +20,13 @@ The mean over the tasks is taken per realisation before the interval: realisatio
 ``r`` of every task draws from the same derived seed, so the realisations, not the
 tasks, are the independent units. Run from the repository root::
 
-    PYTHONPATH=. python tools/locata_report.py DIR [--reports reports/localisation]
+    PYTHONPATH=. python tools/locata_report.py DIR [DIR ...] [--reports reports/localisation]
         [--name locata_tasks] [--command "the command that made DIR"] [--scenario YAML]
 """
 
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 from pathlib import Path
 
@@ -125,12 +125,12 @@ def mismatch_summary(runs: pd.DataFrame) -> pd.DataFrame:
 def mismatch_table(summary: pd.DataFrame) -> str:
     """Markdown table of :func:`mismatch_summary`: the errors and detection over the
     tasks, and the paired change of OSPA p=1 and of the azimuth error."""
-    head = (["method", "mismatch", "rms mic displacement (mm)"]
+    head = (["method", "tasks", "mismatch", "rms mic displacement (mm)"]
             + [LABELS[m] for m in SUMMARY]
             + ["change of OSPA p=1 (deg)", "change of azimuth error (deg)"])
     out = ["| " + " | ".join(head) + " |", "| " + " | ".join("---" for _ in head) + " |"]
     for _, r in summary.iterrows():
-        cells = [r.method, r.mismatch, f"{r.mismatch_rms_mm:.1f}"]
+        cells = [r.method, str(int(r.tasks)), r.mismatch, f"{r.mismatch_rms_mm:.1f}"]
         cells += [_cell(r, m) for m in SUMMARY]
         for m in ("ospa_p1_deg", "azimuth_error_deg"):
             cells.append("0 (reference)" if r.mismatch == "none" else interval_text(
@@ -263,7 +263,8 @@ def plot_mismatch(path, summary: pd.DataFrame) -> Path:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="tools/locata_report.py", description=__doc__.split(
         "\n")[0])
-    p.add_argument("run", help="output folder of python -m sim.localize tasks")
+    p.add_argument("run", nargs="+", help="output folder(s) of python -m sim.localize "
+                   "tasks (several: their rows together, e.g. other methods)")
     p.add_argument("--reports", default="reports/localisation",
                    help="folder of the report (default reports/localisation)")
     p.add_argument("--name", default="locata_tasks",
@@ -273,7 +274,7 @@ def main(argv=None) -> int:
     p.add_argument("--scenario", default=None, help="the run's scenario YAML (what each "
                    "task poses goes in the report; default: not stated)")
     a = p.parse_args(argv)
-    run, rep = Path(a.run), Path(a.reports)
+    runs_dirs, rep = [Path(r) for r in a.run], Path(a.reports)
     scenario = None
     if a.scenario is not None:
         from sim.scenario import ScenarioError, load_scenario
@@ -287,14 +288,26 @@ def main(argv=None) -> int:
             print(f"tools/locata_report.py: --scenario {a.scenario} has no 'localization' "
                   "section; pass the scenario of the run", file=sys.stderr)
             return 2
-    for f in ("locata.csv", "locata_realisations.csv"):
-        if not (run / f).is_file():
-            print(f"tools/locata_report.py: {run / f} is missing; pass the --out folder of "
-                  "a finished `python -m sim.localize tasks` run", file=sys.stderr)
-            return 2
+    for run in runs_dirs:
+        for f in ("locata.csv", "locata_realisations.csv"):
+            if not (run / f).is_file():
+                print(f"tools/locata_report.py: {run / f} is missing; pass the --out folder "
+                      "of a finished `python -m sim.localize tasks` run", file=sys.stderr)
+                return 2
+    iv = pd.concat([pd.read_csv(r / "locata.csv") for r in runs_dirs], ignore_index=True)
+    runs = pd.concat([pd.read_csv(r / "locata_realisations.csv") for r in runs_dirs],
+                     ignore_index=True)
+    key = ["task", "method", "mismatch", "realisation"]
+    if runs.duplicated(key).any():
+        k = runs[runs.duplicated(key)].iloc[0]
+        print(f"tools/locata_report.py: task {k.task}, method {k.method}, mismatch "
+              f"{k.mismatch}, realisation {k.realisation} is in more than one of "
+              f"{', '.join(a.run)}; pass folders of different tasks or methods",
+              file=sys.stderr)
+        return 2
     rep.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(run / "locata.csv", rep / f"{a.name}.csv")
-    shutil.copyfile(run / "locata_realisations.csv", rep / f"{a.name}_realisations.csv")
+    iv.to_csv(rep / f"{a.name}.csv", index=False, float_format="%.5f")
+    runs.to_csv(rep / f"{a.name}_realisations.csv", index=False, float_format="%.5f")
     iv = pd.read_csv(rep / f"{a.name}.csv")
     runs = pd.read_csv(rep / f"{a.name}_realisations.csv")
     summary = mismatch_summary(runs)
