@@ -75,6 +75,7 @@ def tasks_table(iv: pd.DataFrame, mismatch: str | None = "none") -> str:
     """Markdown table of ``locata.csv``: one row per task and method (of ``mismatch``;
     None: every mismatch, with its size), every measure with its interval."""
     rows = iv if mismatch is None else iv[iv.mismatch == mismatch]
+    rows = rows.sort_values("task", kind="stable")      # the methods in the rows' order
     head = ["task", "method"] + ([] if mismatch is not None else
                                  ["mismatch", "rms mic displacement (mm)"])
     head += [LABELS[m] for m in MEASURES_ORDER]
