@@ -21,6 +21,7 @@ TOOL = ROOT / "tools" / "calibration.py"
 def _tool():
     spec = importlib.util.spec_from_file_location("calibration", TOOL)
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod          # its dataclass looks its module up
     spec.loader.exec_module(mod)
     return mod
 
@@ -38,7 +39,7 @@ def _tables(rng, n_runs, n_rows, reps, width_factor=1.0):
         out.append(pd.DataFrame({"theta_int_deg": 90.0, "target_azimuth_deg":
                                  np.arange(n_rows, dtype=float), "method": "m",
                                  "gain_db": est, "ci95_low_db": est - h,
-                                 "ci95_high_db": est + h}))
+                                 "ci95_high_db": est + h, "n_repetitions": reps}))
     return out
 
 
@@ -74,3 +75,103 @@ def test_no_run_reads_the_saved_tables_and_exits_by_the_criteria(tmp_path):
     p = subprocess.run(cmd[:-1] + [str(tmp_path / "empty")], capture_output=True,
                        text=True, timeout=120, env=env, cwd=ROOT)
     assert p.returncode == 2 and "Traceback" not in p.stderr and "--no-run" in p.stderr
+
+
+def _pair_values(rng, effect, n_reps, n_rows, sd):
+    """A :func:`repetition_gains`-like table: ``n_reps`` repetitions, each an ordered
+    pair of 4 voices drawn uniformly, its rows' values ``row + effect[pair] + noise``."""
+    pairs = [(a, b) for a in "ABCD" for b in "ABCD" if a != b]
+    rows = []
+    for r in range(n_reps):
+        t, i = pairs[rng.integers(len(pairs))]
+        for k in range(n_rows):
+            rows.append({"seed": r // 6, "repetition": r % 6, "target": t, "interferer": i,
+                         "theta_int_deg": 90.0, "target_azimuth_deg": float(k),
+                         "method": "rlsfi_1d", "gain_db": 0.1 * k + effect[(t, i)]
+                         + rng.normal(0.0, sd)})
+    return pd.DataFrame(rows), pairs
+
+
+def test_pair_model_recovers_the_talker_effects_and_its_simulation_the_theory():
+    mod = _tool()
+    rng = np.random.default_rng(7)
+    effect = {p: e for p, e in zip([(a, b) for a in "ABCD" for b in "ABCD" if a != b],
+                                   rng.normal(0.0, 1.0, 12))}
+    values, pairs = _pair_values(rng, effect, 240, 4, 0.2)
+    m = mod.pair_model(values)
+    assert sorted(m.pairs) == sorted(pairs) and m.effects.shape == (12, 4)
+    true = np.array([effect[p] for p in m.pairs])
+    # each pair's effect from about 20 repetitions of noise 0.2 dB: within 0.15 dB
+    err = m.effects - (true - true.mean())[:, None]
+    assert np.abs(err - err.mean(axis=0)).max() < 0.15
+    assert m.residuals.std() == pytest.approx(0.2, rel=0.15)
+    # normal effects of the same covariance: the simulated check gives what
+    # holds_mean_probability computes (2000 checks x 8 runs x 4 correlated rows: the
+    # share's standard error about 0.001 -- 0.002)
+    held, width = mod.simulate_check(m, 6, 8, 2000, seed=1, normal=True)
+    assert held.mean() == pytest.approx(holds_mean_probability(6, 7), abs=0.006)
+    assert np.all(width > 0)
+
+
+def test_simulated_check_of_a_skewed_talker_factor_holds_less_than_normal_theory():
+    """One pair of twelve 3 dB above the rest (as kal16 / slt lifts the 1-D gain):
+    t intervals over 3 repetitions, most of which miss that pair, hold the others'
+    mean less often than normal values would."""
+    mod = _tool()
+    rng = np.random.default_rng(8)
+    pairs = [(a, b) for a in "ABCD" for b in "ABCD" if a != b]
+    effect = {p: (3.0 if k == 0 else 0.0) for k, p in enumerate(pairs)}
+    m = mod.pair_model(_pair_values(rng, effect, 360, 3, 0.1)[0])
+    skewed, _ = mod.simulate_check(m, 3, 8, 2000, seed=2)
+    normal, _ = mod.simulate_check(m, 3, 8, 2000, seed=2, normal=True)
+    assert normal.mean() == pytest.approx(holds_mean_probability(3, 7), abs=0.01)
+    assert skewed.mean() < normal.mean() - 0.03
+
+
+def test_quick_runs_have_their_own_repetitions_and_an_override_sets_both():
+    from sim.evaluate.plan import study_plan, study_repetitions, with_repetitions
+    from sim.scenario import load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "two_speaker.yaml")
+    assert sc.study.quick_repetitions == 8 and sc.study.repetitions == 3
+    assert study_plan(sc, quick=True).repetitions == 8
+    assert study_plan(sc).repetitions == 3 and study_repetitions(sc) == 3
+    two = with_repetitions(sc, 2)
+    assert study_plan(two, quick=True).repetitions == study_plan(two).repetitions == 2
+    plain = sc.model_copy(update={"study": sc.study.model_copy(
+        update={"quick_repetitions": None})})
+    assert study_repetitions(plain, quick=True) == 3
+
+
+def test_simulate_and_by_talkers_read_the_runs_scenes(tmp_path):
+    """Fake scene tables of 4 runs x 6 repetitions whose gains follow the real draw's
+    talker pairs: --by-talkers and --simulate find the pairs; too few is one line."""
+    from sim.evaluate.plan import speech_manifest, study_plan, with_repetitions
+    from sim.scenario import load_scenario
+
+    sc = with_repetitions(load_scenario(ROOT / "scenarios" / "two_speaker.yaml"), 6)
+    rng = np.random.default_rng(9)
+    lift = {"builtin:slt": 0.0, "builtin:rms": 1.0, "builtin:awb": 2.0, "builtin:kal16": 3.0}
+    for seed in range(4):
+        v = speech_manifest(study_plan(sc.model_copy(update={"seed": seed}), quick=True))
+        v = v.groupby(["repetition", "role"]).voice.first().unstack()
+        rows = [{"repetition": r, "theta_int_deg": th, "target_azimuth_deg": az,
+                 "interferer_azimuth_deg": ia, "input_db": 0.0,
+                 "rlsfi_1d_db": lift[v.target[r]] + rng.normal(0, 0.1),
+                 "rlsfi_2d_db": 3.0 + rng.normal(0, 0.1)}
+                for r in range(6) for th in (90.0, 73.3) for az in (0.0, 90.0)
+                for ia in (45.0, 135.0)]
+        pd.DataFrame(rows).to_csv(tmp_path / f"scenes_seed{seed}.csv", index=False)
+    mod = _tool()
+    t = mod.talker_table(tmp_path, sc, quick=True)
+    assert len(t) == 4 * 6 * 2
+    assert np.allclose(t.gain_1d_db, t.target.map(lift), atol=0.2)
+    cmd = [sys.executable, str(TOOL), str(ROOT / "scenarios" / "two_speaker.yaml"),
+           "--out-dir", str(tmp_path)]
+    env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
+    p = subprocess.run(cmd + ["--simulate", "--n-checks", "100"], capture_output=True,
+                       text=True, timeout=300, env=env, cwd=ROOT)
+    assert p.returncode == 0 and "R =  8, 8 runs, pairs" in p.stdout, p.stderr
+    p = subprocess.run(cmd + ["--simulate", "--n-checks", "5"], capture_output=True,
+                       text=True, timeout=120, env=env, cwd=ROOT)
+    assert p.returncode == 2 and "Traceback" not in p.stderr and "--n-checks" in p.stderr

@@ -19,6 +19,7 @@ import pytest
 
 from sim.cache import Cache
 from sim.evaluate.designs import design_cached
+from sim.evaluate.plan import with_repetitions
 from sim.evaluate.scenes import Channel, EvalInputs, SceneSources, Unit, dry_spectra, score_unit
 from sim.evaluate.scoring import TargetScorer, effective_response, naive_output, render
 from sim.evaluate.tables import summary_table
@@ -48,7 +49,7 @@ REPORT_COLUMNS = (FWSEGSNR_COLUMNS[:14]
                   + [f"{c}_ci95_{b}_db" for c in CHANNELS for b in ("low", "high")]
                   + FWSEGSNR_COLUMNS[14:]
                   + [f"{c}_{k}_db" for k in ("drr", "c50") for c in CHANNELS])
-#: Repetitions of the quick fixture (the scenario asks for 3; 2 keep the suite short
+#: Repetitions of the quick fixture (the scenario asks for 8; 2 keep the suite short
 #: and still give an interval). The golden table is the first repetition's: its seed
 #: is the scenario's own (sim.evaluate.plan.repetition_seed).
 QUICK_REPETITIONS = 2
@@ -93,7 +94,7 @@ def _quick_scenario():
     sc = load_scenario(SCENARIO)
     assert len(sc.speech.voices) >= 4           # the shipped study draws its talkers
     return sc.model_copy(update={
-        "study": sc.study.model_copy(update={"repetitions": QUICK_REPETITIONS}),
+        "study": with_repetitions(sc, QUICK_REPETITIONS).study,
         "speech": sc.speech.model_copy(update={"voices": []})})
 
 

@@ -28,6 +28,7 @@ from sim.signals.speech_draw import (
 
 __all__ = ["DEFAULT_METRICS", "StudyScene", "StudyPlan", "column",
            "repetition_seed", "repetition_plan", "repetition_scenario",
+           "study_repetitions", "with_repetitions",
            "split_column", "study_plan", "run_plan", "dry_signals", "speech_manifest",
            "check_study_memory", "mic_render_bytes", "sphere_grid_size"]
 
@@ -166,10 +167,27 @@ def study_plan(scenario, quick: bool = False) -> StudyPlan:
         metrics=metrics,
         mismatch=scenario.head.mismatch, self_noise_snr_db=scenario.head.self_noise_snr_db,
         source_directivity=_directivity(scenario.study.directivity_spec),
-        repetitions=int(scenario.study.repetitions), reference=scenario.study.reference,
+        repetitions=study_repetitions(scenario, quick), reference=scenario.study.reference,
         reference_early_s=float(scenario.study.reference_early_s), roles=roles,
         voice_pool=tuple(getattr(scenario.speech, "voices", ()) or ()),
         noise_fields=tuple(getattr(scenario, "noise", ()) or ()))
+
+
+def study_repetitions(scenario, quick: bool = False) -> int:
+    """Repetitions of a run: ``study.quick_repetitions`` for a quick run where it is
+    given, else ``study.repetitions``."""
+    study = scenario.study
+    q = getattr(study, "quick_repetitions", None)
+    return int(q if quick and q is not None else study.repetitions)
+
+
+def with_repetitions(scenario, repetitions: int):
+    """The scenario with ``repetitions`` repetitions for quick and full runs alike
+    (``study.repetitions`` replaced, ``study.quick_repetitions`` cleared): what an
+    override such as ``sim.run --repetitions`` means."""
+    study = scenario.study.model_copy(update={"repetitions": int(repetitions),
+                                              "quick_repetitions": None})
+    return scenario.model_copy(update={"study": study})
 
 
 def repetition_seed(seed: int, repetition: int) -> int:

@@ -24,8 +24,9 @@ Usage::
   plugins' entries too and the effective parameters of its methods
   (:func:`sim.scenario.registries.registries_text`).
 * ``--repetitions``: run R repetitions of the grid instead of the scenario's
-  ``study.repetitions`` (1..:data:`sim.scenario.study.MAX_REPETITIONS`), e.g. a long
-  study with the metric ``asr`` whose three repetitions would not fit the time at hand.
+  ``study.repetitions`` / ``study.quick_repetitions``
+  (1..:data:`sim.scenario.study.MAX_REPETITIONS`), e.g. a long study with the metric
+  ``asr`` whose three repetitions would not fit the time at hand.
 
 At the end a one-screen summary: the two fwSegSNR tables, the study's claims tested on
 the data, the files written and the wall time. A scenario with a ``motion`` section
@@ -44,6 +45,7 @@ from sim.cache import Cache, parse_size
 from sim.checks import output_dir, writable_dir
 from sim.cli import Interrupted, Parser, run_cli
 from sim.evaluate.asr import asr_table
+from sim.evaluate.plan import with_repetitions
 from sim.evaluate.tables import design_table
 from sim.scenario import ScenarioError, load_scenario
 from sim.scenario.registries import registries_text
@@ -80,20 +82,21 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, "
                    "e.g. tcp://127.0.0.1:8786, for the evaluation (default: local processes)")
     p.add_argument("--repetitions", type=int, default=None, metavar="R",
-                   help="repetitions of the grid, overriding study.repetitions "
+                   help="repetitions of the grid, overriding study.repetitions (and "
+                   "study.quick_repetitions) "
                    f"(1..{MAX_REPETITIONS}; default: the scenario's)")
     return p
 
 
 def _with_repetitions(scenario, repetitions: int | None):
-    """The scenario with ``study.repetitions`` replaced by ``--repetitions``."""
+    """The scenario with ``--repetitions`` repetitions, quick or not
+    (:func:`sim.evaluate.plan.with_repetitions`)."""
     if repetitions is None:
         return scenario
     if not 1 <= repetitions <= MAX_REPETITIONS:
         raise ValueError(f"--repetitions must be a whole number in 1..{MAX_REPETITIONS} "
                          f"(got {repetitions})")
-    study = scenario.study.model_copy(update={"repetitions": repetitions})
-    return scenario.model_copy(update={"study": study})
+    return with_repetitions(scenario, repetitions)
 
 
 def default_out(scenario_path: Path, name: str, quick: bool) -> Path:

@@ -64,6 +64,11 @@ class StudyConfig(Section):
     #: diffuse tail, random draws; :func:`sim.evaluate.plan.repetition_seed`); the 95 %
     #: intervals of the report are t intervals over them (:mod:`sim.stats`).
     repetitions: int = Field(1, ge=1, le=MAX_REPETITIONS)
+    #: Repetitions of a ``--quick`` run (None: ``repetitions``). The talker pair, drawn
+    #: per repetition, is a random factor whose few levels move the gains more than the
+    #: speech's length does, so a quick run needs as many repetitions as a full one
+    #: for the same interval; ``with_repetitions`` (sim.evaluate.plan) sets both.
+    quick_repetitions: int | None = Field(None, ge=1, le=MAX_REPETITIONS)
     #: The metrics' reference: ``image`` (the target's reverberant image in the same
     #: channel, the study's) or ``direct`` (its direct path and early reflections up to
     #: ``reference_early_s`` after the direct sound, through the same channel).
