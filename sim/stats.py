@@ -13,8 +13,11 @@ Which interval fits which figure:
   theorem). It holds another run's mean less often, since that mean has its own
   spread: :func:`holds_mean_probability` computes it, 0.907 for another run of 3
   repetitions (0.834 in the limit of many repetitions, so 0.83-0.91 for any R), and
-  0.944 for the mean of 7 other runs of 3 repetitions (``tools/calibration.py``
-  checks this). What the interval covers is what varies between the repetitions:
+  0.944 for the mean of 7 other runs of 3 repetitions, 0.937 of 8 (``tools/calibration.py``
+  checks this). Normality is the assumption to watch: with a voice pool the repetition
+  values are a mixture over a few talker pairs, and the study's pairs give about one
+  point less (0.928 for 8 repetitions, ``tools/calibration.py --simulate``).
+  What the interval covers is what varies between the repetitions:
   with a voice pool (``speech.voices``, :mod:`sim.signals.speech_draw`) the talkers and the
   sentences, the diffuse tail and every seeded draw; without one the sources' voices
   are fixed, and the interval does not cover talkers;

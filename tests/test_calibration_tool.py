@@ -105,6 +105,10 @@ def test_pair_model_recovers_the_talker_effects_and_its_simulation_the_theory():
     err = m.effects - (true - true.mean())[:, None]
     assert np.abs(err - err.mean(axis=0)).max() < 0.15
     assert m.residuals.std() == pytest.approx(0.2, rel=0.15)
+    rows = np.ones(4, bool)
+    assert m.run_effect(rows)[1] > 0.01               # no run effect in these values
+    shifted = values.assign(gain_db=values.gain_db + 0.3 * (values.seed % 2))
+    assert mod.pair_model(shifted).run_effect(rows)[1] < 1e-3     # one half 0.3 dB up
     # normal effects of the same covariance: the simulated check gives what
     # holds_mean_probability computes (2000 checks x 8 runs x 4 correlated rows: the
     # share's standard error about 0.001 -- 0.002)

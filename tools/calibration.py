@@ -2,14 +2,15 @@
 
 Runs the study of a scenario (``--quick`` by default) with ``--n-seeds`` seeds (the
 scenario's seed, then seed + 1, ...; or ``--seeds``), each with the scenario's
-``study.repetitions``, and for every ``gains.csv`` row (theta_int, target azimuth,
-method) and every run asks whether the run's 95 % t interval over its repetitions
-holds the mean of the other runs' gains. For calibrated intervals over R repetitions
-and S runs the share is :func:`sim.stats.holds_mean_probability` ``(R, S - 1)``: 0.944
-for R = 3, S = 8; intervals 2x too narrow give 0.818 (simulated in
-``tests/test_stats.py``). This check has the power that "agree within the combined
-intervals" (``tools/seed_agreement.py``) lacks: that one passes about 99 % of
-calibrated pairs and 95 % of pairs 1.5x too narrow.
+repetitions (``study.quick_repetitions`` for a quick run, else ``study.repetitions``;
+``--repetitions`` overrides both), and for every ``gains.csv`` row (theta_int, target
+azimuth, method) and every run asks whether the run's 95 % t interval over its
+repetitions holds the mean of the other runs' gains. For calibrated intervals over R
+repetitions and S runs the share is :func:`sim.stats.holds_mean_probability`
+``(R, S - 1)``: 0.944 for R = 3, S = 8, 0.937 for R = 8; intervals 2x too narrow give
+0.818 for R = 3 (simulated in ``tests/test_stats.py``). This check has the power that
+"agree within the combined intervals" (``tools/seed_agreement.py``) lacks: that one
+passes about 99 % of calibrated pairs and 95 % of pairs 1.5x too narrow.
 
 Exit 1 when the share lies outside ``--min-held`` .. ``--max-held`` (default 0.88 ..
 0.995) or the median half-width exceeds ``--max-half-width`` (default 0.6 dB), else 0::
@@ -18,13 +19,29 @@ Exit 1 when the share lies outside ``--min-held`` .. ``--max-held`` (default 0.8
         --n-seeds 8 --out-dir out/calibration
 
 Each run's ``gains.csv`` is written to ``--out-dir`` as ``gains_seed<seed>.csv`` (its
-per-scene table as ``scenes_seed<seed>.csv``) as soon as it is done; a seed whose file is already there is not run again (an interrupted
-check resumes), and ``--no-run`` only evaluates the files there. ``--by-talkers``
-prints the mean gains per talker pair of those runs (``--repetitions`` as they were
-run)::
+per-scene table as ``scenes_seed<seed>.csv``) as soon as it is done; a seed whose file
+is already there is not run again (an interrupted check resumes), and ``--no-run`` only
+evaluates the files there (with the repetitions their ``n_repetitions`` says).
 
-    PYTHONPATH=. python tools/calibration.py scenarios/two_speaker.yaml --by-talkers \
-        --repetitions 6 --out-dir out/calibration
+``--by-talkers`` prints the mean gains per talker pair of those runs, ``--simulate``
+fits :class:`PairModel` to them (each repetition's values = its talker pair's effect +
+a residual vector; :func:`pair_model`) and simulates the check for several
+repetitions per run (:func:`simulate_check`), with the pairs as drawn and with normal
+effects of the same covariance; it also tests the residuals for a run effect::
+
+    PYTHONPATH=. python tools/calibration.py scenarios/two_speaker.yaml --by-talkers \\
+        --out-dir out/calibration
+    PYTHONPATH=. python tools/calibration.py scenarios/two_speaker.yaml --simulate \\
+        --out-dir out/calibration
+
+What it measured for ``scenarios/two_speaker.yaml`` (docs/measurements.md): the talker
+pair explains almost all of the 1-D gain's spread between repetitions (pair effects'
+sd 1.21 dB, residual 0.22 dB; 2-D 0.25 and 0.19 dB), no run effect (p = 0.35 and
+0.13), and the check's share of eight runs has a standard deviation of about 4.6
+points, since a run's talker pairs move all its rows together: calibrated intervals
+pass 88-99.5 % in only about 82 % of checks of eight seeds. Eight repetitions per
+quick run (``quick_repetitions: 8``) are the fewest whose median half-width stays
+under 0.6 dB in nearly every simulated check (97 %; 77 % for 6).
 """
 
 from __future__ import annotations
@@ -144,6 +161,8 @@ class PairModel:
         whole vectors, so the rows' correlation is kept.
     rows, pairs : list
         The rows' keys and the pairs' ``(target, interferer)``.
+    residual_runs : numpy.ndarray, shape (Q,)
+        The run (seed) of each residual vector.
     """
 
     mean: np.ndarray
@@ -151,6 +170,16 @@ class PairModel:
     residuals: np.ndarray
     rows: list
     pairs: list
+    residual_runs: np.ndarray
+
+    def run_effect(self, rows) -> tuple[float, float]:
+        """One-way ANOVA of the residuals (mean over ``rows``, a boolean mask) between
+        the runs: ``(F, p)``. Anything constant within a run but not between runs
+        (a draw made once per run) would show as a small ``p``."""
+        r = self.residuals[:, rows].mean(axis=1)
+        groups = [r[self.residual_runs == s] for s in np.unique(self.residual_runs)]
+        res = stats.f_oneway(*[g for g in groups if len(g)])
+        return float(res.statistic), float(res.pvalue)
 
 
 def pair_model(values: pd.DataFrame) -> PairModel:
@@ -169,12 +198,13 @@ def pair_model(values: pd.DataFrame) -> PairModel:
         raise ValueError("--simulate: no talker pair was drawn twice; run more "
                          "repetitions or seeds")
     scale = np.sqrt(n.loc[pair] / (n.loc[pair] - 1).clip(lower=1)).to_numpy()
+    runs = d.groupby("rep").seed.first().loc[y.index].to_numpy()[keep]
     res = res.to_numpy()[keep] * scale[keep, None]
     v_res = (res ** 2).mean(axis=0)
     v_raw = ((raw ** 2).mul(n, axis=0).sum() / n.sum()).to_numpy()
     shrink = np.sqrt(np.clip(1 - v_res * np.mean(1 / n) / np.maximum(v_raw, 1e-30), 0, 1))
     return PairModel(mean.to_numpy(), raw.to_numpy() * shrink, res, list(y.columns),
-                     list(raw.index))
+                     list(raw.index), runs)
 
 
 def simulate_check(model: PairModel, repetitions: int, runs: int, n_checks: int,
@@ -219,6 +249,10 @@ def _print_simulation(model: PairModel, runs: int, args) -> None:
           f" dB, 2-D {model.effects[:, ~is_1d].std():.2f} dB; residuals' sd 1-D "
           f"{model.residuals[:, is_1d].std():.2f} dB, 2-D "
           f"{model.residuals[:, ~is_1d].std():.2f} dB")
+    for name, rows in (("1-D", is_1d), ("2-D", ~is_1d)):
+        f, p = model.run_effect(rows)
+        print(f"{name} residuals between the runs (one-way ANOVA, a run effect would "
+              f"show): F = {f:.2f}, p = {p:.2f}")
     for r in SIMULATED_REPETITIONS:
         for normal in (False, True):
             held, width = simulate_check(model, r, runs, args.n_checks, seed=r,
