@@ -130,6 +130,10 @@ def test_simulated_check_of_a_skewed_talker_factor_holds_less_than_normal_theory
     normal, _ = mod.simulate_check(m, 3, 8, 2000, seed=2, normal=True)
     assert normal.mean() == pytest.approx(holds_mean_probability(3, 7), abs=0.01)
     assert skewed.mean() < normal.mean() - 0.03
+    # distinct pairs within a run (a balanced draw): the run means vary less than the
+    # t interval, made for independent draws, allows: it holds more than calibrated
+    balanced, _ = mod.simulate_check(m, 6, 8, 1000, seed=3, distinct=True)
+    assert balanced.mean() > holds_mean_probability(6, 7) + 0.02
 
 
 def test_quick_runs_have_their_own_repetitions_and_an_override_sets_both():

@@ -26,8 +26,9 @@ evaluates the files there (with the repetitions their ``n_repetitions`` says).
 ``--by-talkers`` prints the mean gains per talker pair of those runs, ``--simulate``
 fits :class:`PairModel` to them (each repetition's values = its talker pair's effect +
 a residual vector; :func:`pair_model`) and simulates the check for several
-repetitions per run (:func:`simulate_check`), with the pairs as drawn and with normal
-effects of the same covariance; it also tests the residuals for a run effect::
+repetitions per run (:func:`simulate_check`), with the pairs as drawn, with normal
+effects of the same covariance and with distinct pairs within a run (a balanced
+draw); it also tests the residuals for a run effect::
 
     PYTHONPATH=. python tools/calibration.py scenarios/two_speaker.yaml --by-talkers \\
         --out-dir out/calibration
@@ -208,7 +209,8 @@ def pair_model(values: pd.DataFrame) -> PairModel:
 
 
 def simulate_check(model: PairModel, repetitions: int, runs: int, n_checks: int,
-                   seed: int, normal: bool = False) -> tuple[np.ndarray, np.ndarray]:
+                   seed: int, normal: bool = False,
+                   distinct: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The calibration check (:func:`held_share`) of ``n_checks`` sets of ``runs``
     simulated runs of ``repetitions`` each: every repetition draws its pair uniformly
     among the model's (as :func:`sim.signals.speech_draw.draw_voices` does among a
@@ -216,7 +218,8 @@ def simulate_check(model: PairModel, repetitions: int, runs: int, n_checks: int,
 
     ``normal``: the pair effects replaced by normal ones of the same covariance (what
     :func:`sim.stats.holds_mean_probability` assumes), to tell the few pairs' share of
-    a shortfall from the check's sampling noise.
+    a shortfall from the check's sampling noise. ``distinct``: a balanced draw instead,
+    distinct pairs within a run (without replacement; ``repetitions`` <= the pairs).
 
     Returns
     -------
@@ -230,6 +233,8 @@ def simulate_check(model: PairModel, repetitions: int, runs: int, n_checks: int,
     for k in range(n_checks):
         if normal:
             e = rng.standard_normal((runs, repetitions, p)) @ eff / np.sqrt(p)
+        elif distinct:
+            e = eff[np.argsort(rng.random((runs, p)), axis=1)[:, :repetitions]]
         else:
             e = eff[rng.integers(p, size=(runs, repetitions))]
         y = model.mean + e + model.residuals[rng.integers(len(model.residuals),
@@ -254,12 +259,15 @@ def _print_simulation(model: PairModel, runs: int, args) -> None:
         print(f"{name} residuals between the runs (one-way ANOVA, a run effect would "
               f"show): F = {f:.2f}, p = {p:.2f}")
     for r in SIMULATED_REPETITIONS:
-        for normal in (False, True):
+        for draw in ("pairs ", "normal", "distinct"):
+            if draw == "distinct" and r > len(model.pairs):
+                continue
             held, width = simulate_check(model, r, runs, args.n_checks, seed=r,
-                                         normal=normal)
+                                         normal=draw == "normal",
+                                         distinct=draw == "distinct")
             ok_h = (held >= args.min_held) & (held <= args.max_held)
             ok_w = width <= args.max_half_width
-            print(f"R = {r:2d}, {runs} runs, {'normal' if normal else 'pairs '}: held "
+            print(f"R = {r:2d}, {runs} runs, {draw}: held "
                   f"{100 * held.mean():.1f} % (sd {100 * held.std():.1f}; t intervals of "
                   f"normal values {100 * holds_mean_probability(r, runs - 1):.1f}), in "
                   f"range {100 * ok_h.mean():.0f} %; median half-width "
