@@ -115,6 +115,10 @@ def test_pair_model_recovers_the_talker_effects_and_its_simulation_the_theory():
     held, width = mod.simulate_check(m, 6, 8, 2000, seed=1, normal=True)
     assert held.mean() == pytest.approx(holds_mean_probability(6, 7), abs=0.006)
     assert np.all(width > 0)
+    # distinct pairs within a run (a balanced draw): the run means vary less than the
+    # t interval, made for independent draws, allows: it holds more than calibrated
+    balanced, _ = mod.simulate_check(m, 6, 8, 1000, seed=3, distinct=True)
+    assert balanced.mean() > holds_mean_probability(6, 7) + 0.02
 
 
 def test_simulated_check_of_a_skewed_talker_factor_holds_less_than_normal_theory():
@@ -130,10 +134,6 @@ def test_simulated_check_of_a_skewed_talker_factor_holds_less_than_normal_theory
     normal, _ = mod.simulate_check(m, 3, 8, 2000, seed=2, normal=True)
     assert normal.mean() == pytest.approx(holds_mean_probability(3, 7), abs=0.01)
     assert skewed.mean() < normal.mean() - 0.03
-    # distinct pairs within a run (a balanced draw): the run means vary less than the
-    # t interval, made for independent draws, allows: it holds more than calibrated
-    balanced, _ = mod.simulate_check(m, 6, 8, 1000, seed=3, distinct=True)
-    assert balanced.mean() > holds_mean_probability(6, 7) + 0.02
 
 
 def test_quick_runs_have_their_own_repetitions_and_an_override_sets_both():
