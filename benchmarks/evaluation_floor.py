@@ -63,6 +63,10 @@ from sim.evaluate.plan import (  # noqa: E402
     repetition_plan,
     repetition_scenario,
     run_plan,
+    study_repetitions,
+)
+from sim.evaluate.plan import (  # noqa: E402
+    with_repetitions as _with_repetitions,
 )
 from sim.evaluate.rirs import apply_mismatch, source_rirs  # noqa: E402
 from sim.evaluate.scenes import RENDER_DTYPE  # noqa: E402
@@ -74,13 +78,12 @@ _W: dict = {}          # the floor's shared work (set before forking)
 
 
 def with_repetitions(scenario, repetitions: int | None):
-    """The scenario with ``study.repetitions`` replaced (None: as it is)."""
+    """The scenario with ``repetitions`` repetitions, quick or not (None: as it is)."""
     if repetitions is None:
         return scenario
     if repetitions < 1:
         raise SystemExit(f"evaluation_floor: --repetitions must be >= 1, got {repetitions}")
-    return scenario.model_copy(update={"study": scenario.study.model_copy(
-        update={"repetitions": int(repetitions)})})
+    return _with_repetitions(scenario, repetitions)
 
 
 def study_inputs(scenario, quick: bool, cache, repetition: int = 0) -> dict:
@@ -270,7 +273,7 @@ def main(argv=None) -> int:
     scenario = with_repetitions(load_scenario(args.scenario), args.repetitions)
     cache = Cache(args.cache)
     t0 = time.perf_counter()
-    reps = int(scenario.study.repetitions)
+    reps = study_repetitions(scenario, args.quick)       # as run_study runs them
     inps = [study_inputs(scenario, args.quick, cache, r)    # warm the cache for the engine
             for r in range(reps)]
     plan = inps[0]["plan"]
