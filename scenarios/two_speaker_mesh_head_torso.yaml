@@ -69,6 +69,12 @@ study:
   # Three runs of the grid, each with its own seed (speech material, diffuse tail):
   # every reported figure carries the 95 % t interval over them (sim/stats.py).
   repetitions: 3
+  # A --quick run (15 s of speech) runs 8: the talker pair drawn per repetition moves
+  # the 1-D gain by about 1.2 dB (sd), whatever the speech's length, and 8 are the
+  # fewest whose median half-width stays under the calibration check's 0.6 dB in
+  # nearly every simulated check (97 %; 6: 77 %; tools/calibration.py --simulate,
+  # docs/measurements.md). Eight seeds of 8 held 91.5 % (criterion 88-99.5 %).
+  quick_repetitions: 8
   reference: image     # fwSegSNR / SI-SDR reference: the target's image in the channel
 
 beamformer:
