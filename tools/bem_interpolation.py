@@ -54,13 +54,14 @@ def errors_db(values: dict, nodes: np.ndarray, order: int, fmin: float, plane: b
     from sim.head.freq_interp import stencil
 
     on = set(np.round(nodes, 6))
-    cand = [f for f in values if round(f, 6) not in on and f >= fmin]
-    if not cand:
+    # only frequencies with a centred stencil: order / 2 nodes above them
+    top = nodes[-(order // 2)] if nodes.size >= order // 2 else -np.inf
+    cand = [f for f in values if round(f, 6) not in on and fmin <= f < top]
+    if not cand or nodes.size + (order // 2 if plane else 0) < order:
         return np.array([]), np.array([])
     index, _ = stencil(cand, nodes, order, plane)
     test = [f for f, ks in zip(cand, index)
-            if all(k == 0 or float(nodes[abs(k) - 1]) in values for k in ks)
-            and f <= nodes[-1]]
+            if all(k == 0 or float(nodes[abs(k) - 1]) in values for k in ks)]
     if not test:
         return np.array([]), np.array([])
     est = interpolate(test, nodes, order, lambda f: values[float(f)], values[test[0]].shape,
