@@ -48,7 +48,7 @@ def test_study_head_ears_on_nao_like():
     (dict(model="sphere", mesh_path="sphere"), "mesh_path", "only used with model 'mesh'"),
     (dict(model="mesh", mesh_path="sphere", mic_directions_deg=[[90, 90]]),
      "mic_directions_deg", "microphone 0"),   # on 0.0875 m: 29 mm off the 58.2 mm sphere
-    (dict(model="sphere", mesh_table_step_deg=5), "mesh_table_step_deg",
+    (dict(model="sphere", mesh_table_step_deg=10), "mesh_table_step_deg",
      "only used with model 'mesh'"),
     (dict(model="mesh", mesh_path="sphere", layout="ears", mesh_table_step_deg=7),
      "mesh_table_step_deg", "must divide 180"),

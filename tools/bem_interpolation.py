@@ -82,10 +82,16 @@ def main(argv=None) -> int:
     ap.add_argument("--orders", type=int, nargs="+", default=[4, 6])
     ap.add_argument("--out", default=None, help="CSV of the table (default: print only)")
     args = ap.parse_args(argv)
-    for s in list(args.steps) + list(DEFAULT_FREQ_GRID_HZ):
-        if abs(s / args.fine_step - round(s / args.fine_step)) > 1e-9 or s < 2 * args.fine_step:
+    def off_grid(s):
+        return abs(s / args.fine_step - round(s / args.fine_step)) > 1e-9 \
+            or s < 2 * args.fine_step
+
+    for s in args.steps:
+        if off_grid(s):
             ap.error(f"--steps: {s:g} Hz is not a multiple (>= 2) of --fine-step "
-                     f"{args.fine_step:g} Hz (nor are the default grid's)")
+                     f"{args.fine_step:g} Hz")
+    # the default grid is checked where its steps are (its coarse step alone above change)
+    default_ok = not any(off_grid(s) for s in DEFAULT_FREQ_GRID_HZ)
     dirs = fibonacci_grid(200)
     freqs = args.fine_step * np.arange(1, int(round(args.fmax / args.fine_step)) + 1)
     lo = args.fmin - max(args.orders) // 2 * max(args.steps)     # the stencils' reach
@@ -104,9 +110,10 @@ def main(argv=None) -> int:
             grids = [(f"every {s:g} Hz", s * np.arange(1, int(top / s) + 1))
                      for s in args.steps]
             g = DEFAULT_FREQ_GRID_HZ
-            nodes = grid_nodes(top, g, 2)
-            grids.append((f"default: {g[0]:g} Hz to {g[1]:g} Hz, {g[2]:g} Hz above",
-                          nodes[nodes <= top]))
+            if default_ok:
+                nodes = grid_nodes(top, g, 2)
+                grids.append((f"default: {g[0]:g} Hz to {g[1]:g} Hz, {g[2]:g} Hz above",
+                              nodes[nodes <= top]))
             for grid_name, nodes in grids:
                 for order in args.orders:
                     f, e = errors_db(values, nodes, order, args.fmin, bool(np.isinf(dist)))
