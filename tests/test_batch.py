@@ -18,8 +18,10 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 import yaml
+from manifest_check import assert_same_signal, check_tiling, rebuilt_dry
 
 from sim import batch
 from sim.scenario import ScenarioError, parse_scenario
@@ -136,9 +138,14 @@ def cluster(tmp_path_factory, cache_dir):
 
 
 @pytest.fixture(scope="module")
-def local_run(tmp_path_factory, cache_dir):
+def local_out(tmp_path_factory):
+    return tmp_path_factory.mktemp("local")
+
+
+@pytest.fixture(scope="module")
+def local_run(local_out, cache_dir):
     """The reference: the same batch in this process (no Dask), fills the cache."""
-    out = tmp_path_factory.mktemp("local")
+    out = local_out
     res = batch.run_batch(_small(), out, trials=N, workers=0, cache_dir=cache_dir,
                           progress=False)
     assert not res.failed and sorted(res.ran) == list(range(N))
@@ -158,6 +165,31 @@ def _same(a: dict, b: dict) -> None:
 
 
 # ----------------------------------------------------------------------------- tests
+def test_speech_manifest_says_what_each_trial_spoke(local_run, local_out):
+    """speech_manifest.csv: one block per trial (``repetition`` = trial), each source's
+    utterances back to back over the trial's 2 s, the very signal the trial rendered
+    (rebuilt from the files it names), and the trials' own speech seeds."""
+    from sim.batch.draws import trial_params, trial_scenario
+    from sim.batch.tasks import trial_plan
+    from sim.evaluate.plan import dry_signals
+
+    m = pd.read_csv(local_out / "speech_manifest.csv")
+    check_tiling(m, 2.0)
+    assert sorted(set(m.repetition)) == list(range(N))
+    assert set(m.role) == {"target", "interferer"}
+    sc = _small()
+    for i in (0, 3):
+        plan = trial_plan(sc, trial_scenario(sc, trial_params(sc, i)), i)
+        dry = dry_signals(plan)
+        rows = m[m.repetition == i]
+        assert set(rows.source) == set(dry)
+        for name, g in rows.groupby("source"):
+            assert g.voice.iloc[0] == plan.speech[name]
+            assert_same_signal(rebuilt_dry(g, plan.fs), dry[name])
+    first = m.groupby(["repetition", "source"]).utterance.first().unstack()
+    assert first.nunique().max() > 1            # the trials do not all start alike
+
+
 def test_trial_params_depend_on_seed_and_index_only():
     sc = _small()
     fwd = [batch.trial_params(sc, i) for i in range(8)]

@@ -6,8 +6,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from manifest_check import assert_same_signal, check_tiling, rebuilt_dry
 from pydantic import ValidationError
 
+from sim.evaluate.plan import dry_signals, study_plan
 from sim.robustness import RobustnessConfig, run_robustness
 from sim.scenario import load_scenario
 
@@ -49,6 +51,17 @@ def test_sweep_rows_report_and_trade_off(small, tmp_path):
         assert (tmp_path / f).stat().st_size > 0
     md = (tmp_path / "robustness.md").read_text()
     assert "| bad | " in md
+    # speech_manifest.csv: what every unit spoke (the scenario's own voices: the sweep
+    # renders each role's spec, not the pool's draw), the utterances where it says
+    m = pd.read_csv(tmp_path / "speech_manifest.csv")
+    check_tiling(m, 4.0)
+    assert set(m.repetition) == {0}
+    assert dict(zip(m.role, m.voice)) == {"target": sc.speech.target,
+                                           "interferer": sc.speech.interferer}
+    plan = study_plan(sc, quick=True)
+    dry = dry_signals(plan)
+    for name, rows in m.groupby("source"):
+        assert_same_signal(rebuilt_dry(rows, plan.fs), dry[name])
     again = run_robustness(sc, cfg, None, workers=0, progress=False)
     pd.testing.assert_frame_equal(df, again)
 

@@ -15,7 +15,7 @@ import pandas as pd
 from sim.batch.draws import look_of, montecarlo_of, trial_params
 from sim.batch.store import ResultStore, damaged_notice, open_store
 from sim.batch.summary import check_trial_row, load_results, write_outputs
-from sim.batch.tasks import BatchWork, design_task, trial_task
+from sim.batch.tasks import BatchWork, design_task, trial_task, trials_manifest
 from sim.evaluate.executor import Executor
 from sim.evaluate.progress import progress_bar
 from sim.evaluate.scene_designs import scene_methods
@@ -230,6 +230,10 @@ def run_batch(scenario, out_dir, *, trials: int | None = None, scheduler: str | 
             result.files, result.summary = write_outputs(
                 table, setup.scenario, setup.out_dir, wanted=setup.wanted,
                 stored_total=result.stored_total)
+            p = setup.out_dir / "speech_manifest.csv"
+            trials_manifest(setup.scenario, table["trial"]).to_csv(
+                p, index=False, float_format="%.6f")
+            result.files.append(p)
     finally:
         setup.store.close()
     return result

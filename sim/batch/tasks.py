@@ -16,6 +16,7 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 
 from sim.batch.draws import look_of, mc_seed, trial_params, trial_scenario
 from sim.cache import Cache
@@ -23,13 +24,15 @@ from sim.evaluate.designs import TransferMemo, design_cached
 from sim.evaluate.executor import Executor, worker_name
 from sim.evaluate.keys import direction_key, position_key, room_description
 from sim.evaluate.pipeline import eval_inputs, per_scene_stage, score_plan
-from sim.evaluate.plan import StudyPlan, StudyScene, column, dry_signals
+from sim.evaluate.plan import StudyPlan, StudyScene, column, dry_signals, plan_manifest
 from sim.evaluate.rirs import apply_mismatch, source_rirs
 from sim.geometry import Directions
 from sim.scenario import derive_seed
 from sim.scene import build_head, build_room
+from sim.signals.speech_draw import MANIFEST_COLUMNS
 
-__all__ = ["BatchWork", "WorkerMemo", "design_task", "trial_plan", "trial_task"]
+__all__ = ["BatchWork", "WorkerMemo", "design_task", "trial_plan", "trial_task",
+           "trials_manifest"]
 
 
 @dataclass(frozen=True)
@@ -123,7 +126,22 @@ def trial_plan(scenario, tsc, i: int) -> StudyPlan:
         method_params=bf.method_params(), fir_length=int(bf.fir_length),
         metrics=tuple(scenario.metrics), mismatch=scenario.head.mismatch,
         self_noise_snr_db=scenario.head.self_noise_snr_db,
-        noise_fields=tuple(scenario.noise))
+        noise_fields=tuple(scenario.noise),
+        roles={s.name: s.role for s in scene.sources})
+
+
+def trials_manifest(scenario, trials) -> pd.DataFrame:
+    """``speech_manifest.csv`` of a batch: the speech of every trial in ``trials``
+    (:func:`sim.evaluate.plan.plan_manifest` of its :func:`trial_plan`, what the trial
+    renders), column ``repetition`` the trial index. From the draws alone (no
+    rendering)."""
+    parts = [plan_manifest(trial_plan(scenario, trial_scenario(scenario,
+                                                                 trial_params(scenario, i)),
+                                      i)).assign(repetition=int(i))
+             for i in sorted(int(i) for i in trials)]
+    if not parts:
+        return pd.DataFrame(columns=list(MANIFEST_COLUMNS))
+    return pd.concat(parts, ignore_index=True)
 
 
 def trial_rirs(tsc, head, cache: Cache) -> tuple[dict, int]:

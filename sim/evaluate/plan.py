@@ -29,6 +29,7 @@ from sim.signals.speech_draw import (
 __all__ = ["DEFAULT_METRICS", "StudyScene", "StudyPlan", "column",
            "repetition_seed", "repetition_plan", "repetition_scenario",
            "split_column", "study_plan", "run_plan", "dry_signals", "speech_manifest",
+           "plan_manifest",
            "check_study_memory", "mic_render_bytes", "sphere_grid_size"]
 
 #: Metrics computed unless the scenario asks otherwise (every metric, these and any
@@ -205,21 +206,32 @@ def _pool_draw(pool: tuple, names: tuple, repetitions: int, seed: int, fs: int,
     return draw_speech(pool, names, repetitions, seed, fs, duration_s)
 
 
+def plan_manifest(plan: StudyPlan) -> pd.DataFrame:
+    """The ``speech_manifest.csv`` rows of what :func:`dry_signals` renders for ``plan``.
+
+    One repetition, ``plan.repetition`` (column ``repetition``): the drawn speech of a
+    voice pool (``plan.source_speech``, :func:`repetition_plan`), else each source's
+    spec in the order of its speech seed (:func:`sim.signals.speech.speech_signal`).
+    Computed from the plan alone (no rendering). Columns
+    :data:`sim.signals.speech_draw.MANIFEST_COLUMNS`.
+    """
+    rep = plan.source_speech if plan.source_speech is not None else {
+        name: seeded_speech(spec, plan.fs, plan.duration_s, plan.speech_seeds[name])
+        for name, spec in plan.speech.items()}
+    return manifest_table([rep], plan.roles, plan.fs).assign(repetition=int(plan.repetition))
+
+
 def speech_manifest(plan: StudyPlan) -> pd.DataFrame:
     """``speech_manifest.csv`` of a run: who says what, where, in every repetition.
 
-    Computed from the plan alone (no rendering): with a voice pool the study's draw
+    Computed from the plan alone (no rendering): :func:`plan_manifest` of every
+    repetition's plan (:func:`repetition_plan`): with a voice pool the study's draw
     (:func:`sim.signals.speech_draw.draw_speech`), else each source's spec in the order of its
     repetition's speech seed (:func:`sim.signals.speech.speech_signal`). Columns
     :data:`sim.signals.speech_draw.MANIFEST_COLUMNS`.
     """
-    draw = []
-    for r in range(plan.repetitions):
-        rp = repetition_plan(plan, r)
-        draw.append(rp.source_speech if rp.source_speech is not None else {
-            name: seeded_speech(spec, plan.fs, plan.duration_s, rp.speech_seeds[name])
-            for name, spec in rp.speech.items()})
-    return manifest_table(draw, plan.roles, plan.fs)
+    return pd.concat([plan_manifest(repetition_plan(plan, r))
+                      for r in range(plan.repetitions)], ignore_index=True)
 
 
 def dry_signals(plan: StudyPlan) -> dict[str, np.ndarray]:

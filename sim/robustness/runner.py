@@ -20,10 +20,11 @@ import pandas as pd
 
 from sim.batch.store import ResultStore, damaged_notice, open_store
 from sim.evaluate.executor import Executor
+from sim.evaluate.plan import plan_manifest, study_plan
 from sim.robustness.tasks import SweepWork, sweep_unit
 from sim.scenario.plugins import import_plugins
 
-__all__ = ["run_robustness", "sweep_units"]
+__all__ = ["run_robustness", "sweep_units", "write_manifest"]
 
 
 def sweep_units(cfg) -> list[tuple[int, int]]:
@@ -41,6 +42,16 @@ def _open(out_dir, scenario, cfg, quick, resume) -> ResultStore:
     return store
 
 
+def write_manifest(scenario, out_dir, quick: bool) -> Path:
+    """``<out_dir>/speech_manifest.csv``: the speech every unit renders (each level and
+    draw speaks the same: :func:`sim.robustness.tasks.level_task`'s plan), from the
+    plan alone (:func:`sim.evaluate.plan.plan_manifest`); returns its path."""
+    p = Path(out_dir) / "speech_manifest.csv"
+    plan_manifest(study_plan(scenario, quick=quick)).to_csv(p, index=False,
+                                                           float_format="%.6f")
+    return p
+
+
 def run_robustness(scenario, cfg, out_dir=None, *, quick: bool = True, workers: int = 2,
                    scheduler: str | None = None, cache_dir=None, progress: bool = True,
                    resume: bool = False,
@@ -53,9 +64,9 @@ def run_robustness(scenario, cfg, out_dir=None, *, quick: bool = True, workers: 
         With a ``study`` grid (the scenes) and the swept methods.
     cfg : RobustnessConfig
     out_dir : path, optional
-        The store ``results.sqlite`` and the report (``robustness.csv``,
-        ``robustness_summary.csv``, ``robustness.md``, the figures); without it the
-        units are kept in memory only.
+        The store ``results.sqlite``, ``speech_manifest.csv`` (written before the
+        work) and the report (``robustness.csv``, ``robustness_summary.csv``,
+        ``robustness.md``, the figures); without it the units are kept in memory only.
     quick : bool
         Quick speech (``speech.quick_duration_s``).
     workers : int
@@ -72,6 +83,8 @@ def run_robustness(scenario, cfg, out_dir=None, *, quick: bool = True, workers: 
     units = sweep_units(cfg)
     ex = Executor(workers, scheduler, plugins=scenario.plugins)   # a bad scheduler: seconds
     store = None if out_dir is None else _open(out_dir, scenario, cfg, quick, resume)
+    if out_dir is not None:
+        write_manifest(scenario, out_dir, quick)
     done = {} if store is None else {r["trial"]: r["metrics"]["rows"] for r in store.rows()}
     todo = [k for k in range(len(units)) if k not in done]
     work = SweepWork(scenario, cfg, quick, None if cache_dir is None

@@ -39,7 +39,7 @@ from beamforming.registry import METHODS, method_params
 from sim.blas import blas_threads
 from sim.cache import Cache
 from sim.evaluate.designs import TransferMemo, design_cached, polynomial_branches_cached
-from sim.evaluate.plan import column, dry_signals, run_plan
+from sim.evaluate.plan import column, dry_signals, plan_manifest, run_plan
 from sim.evaluate.progress import progress_bar
 from sim.evaluate.scorer import MetricScorer
 from sim.geometry import Directions
@@ -57,7 +57,6 @@ from sim.scenario import derive_seed, load_scenario
 from sim.scenario.plugins import import_plugins
 from sim.scene import build_head, build_room
 from sim.signals.mix import apply_mic_gains, mismatch_gains
-from sim.signals.speech_draw import manifest_table, seeded_speech
 from sim.study.follow import FOLLOW, FOLLOW_COLUMNS, follow_errors, follow_mode, followed_looks
 from sim.study.motion_report import write_motion_report
 
@@ -397,10 +396,7 @@ def run_motion_study(scenario, quick: bool = False, out_dir=None, progress: bool
         written = []                     # first: a failing report keeps them
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         p = Path(out_dir) / "speech_manifest.csv"      # what dry_signals(plan) said
-        manifest_table([{n: seeded_speech(spec, plan.fs, plan.duration_s,
-                                          plan.speech_seeds[n])
-                         for n, spec in plan.speech.items()}], plan.roles, plan.fs
-                       ).to_csv(p, index=False, float_format="%.6f")
+        plan_manifest(plan).to_csv(p, index=False, float_format="%.6f")
         written.append(p)
         if result.doa is not None:
             p = Path(out_dir) / "doa_errors.csv"
