@@ -358,6 +358,39 @@ def test_sensitivity_report_calibrates_and_judges(tmp_path):
     assert list(t.reproduces) == list(want)
     assert files[2].stat().st_size > 10000
     assert "Reproducing combinations" in files[1].read_text() or not want.any()
+    # --recalibrate: the batch means read back from the CSV, calibrated to another full
+    # run: every calibrated level moves by the full run's change, the batch means stay
+    full.assign(input_db=full.input_db - 0.2, rlsfi_2d_db=full.rlsfi_2d_db + 0.5).to_csv(
+        tmp_path / "full2.csv", index=False)
+    again = pd.read_csv(sens.report(sens.batch_means(files[0]), tmp_path / "full2.csv",
+                                    tmp_path / "re")[0])
+    np.testing.assert_allclose(again.rlsfi_2d_cal_db - t.rlsfi_2d_cal_db, 0.5, atol=2e-4)
+    np.testing.assert_allclose(again.input_cal_db - t.input_cal_db, -0.2, atol=2e-4)
+    np.testing.assert_allclose(again.rlsfi_1d_cal_db, t.rlsfi_1d_cal_db, atol=2e-4)
+    pd.testing.assert_frame_equal(again[list(sens.BATCH_COLUMNS)],
+                                  t[list(sens.BATCH_COLUMNS)])
+    # a full study with voices drawn per repetition: calibrated to the repetitions that
+    # speak the batch's talkers (repetition 1 here), named in the report
+    pool = tmp_path / "pool"
+    pool.mkdir()
+    pd.concat([full.assign(repetition=0, input_db=full.input_db + 4.0),
+               full.assign(repetition=1, input_db=full.input_db - 0.2)]).to_csv(
+        pool / "results.csv", index=False)
+    pd.DataFrame({"repetition": [0, 0, 1, 1], "role": ["target", "interferer"] * 2,
+                  "voice": ["builtin:awb", "builtin:kal16", "builtin:slt", "builtin:rms"]}
+                 ).to_csv(pool / "speech_manifest.csv", index=False)
+    talkers = {"target": "builtin:slt", "interferer": "builtin:rms"}
+    files = sens.report(sens.batch_means(files[0]), pool / "results.csv", tmp_path / "p",
+                        talkers)
+    np.testing.assert_allclose(pd.read_csv(files[0]).input_cal_db, again.input_cal_db,
+                               atol=1e-9)
+    assert "repetition 1 of 2, the one with the batch's talkers" in files[1].read_text()
+    with pytest.raises(ValueError, match="no repetition has the batch's talkers"):
+        sens.report(t, pool / "results.csv", tmp_path / "p",
+                    {"target": "builtin:rms", "interferer": "builtin:slt"})
+    t.drop(columns="rlsfi_1d_db").to_csv(tmp_path / "bad.csv", index=False)
+    with pytest.raises(ValueError, match="rlsfi_1d_db"):
+        sens.batch_means(tmp_path / "bad.csv")
 
 
 def test_variants_table_gap_closed():

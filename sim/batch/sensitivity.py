@@ -13,8 +13,10 @@ on one Dask cluster. Every run has the same trials (same seed: the same scenes a
 speech), so the differences between combinations are paired. The trials are a random
 subset of the study's 84 scenes, whose mean differs from the full grid's; each
 combination's levels are therefore reported *calibrated*: the full study's omni
-levels in the default room (``reports/results.csv``, the committed run) plus the
-combination's paired difference to the omni / default-room run of the batch.
+levels in the default room (``reports/results.csv``, the committed run; where its
+``speech_manifest.csv`` shows voices drawn per repetition, only the repetitions that
+speak the batch's talkers) plus the combination's paired difference to the omni /
+default-room run of the batch.
 
 A combination reproduces the study when its calibrated input and 2-D output both lie
 within :data:`MATCH_DB` of the study's (mean over both interferer heights). Writes
@@ -41,7 +43,8 @@ from sim.evaluate.tables import PAPER
 from sim.extras import require
 from sim.scenario import load_scenario, parse_scenario
 
-__all__ = ["ROOMS", "T60S", "PATTERNS", "MATCH_DB", "combinations", "run", "report", "main"]
+__all__ = ["ROOMS", "T60S", "PATTERNS", "MATCH_DB", "BATCH_COLUMNS", "combinations", "run",
+           "batch_means", "report", "main"]
 
 #: Rooms of the volume sweep (Lx, Ly, Lz) / m, at T60 0.4 s.
 ROOMS = ((6.0, 5.0, 3.0), (7.5, 6.0, 3.0), (9.0, 7.0, 3.2), (11.0, 8.5, 3.5),
@@ -121,13 +124,36 @@ def _study() -> dict:
             for k in ("input", "rlsfi_1d", "rlsfi_2d")}
 
 
-def _full_omni(results_csv) -> dict:
+def _full_omni(results_csv, talkers: dict | None = None) -> tuple[dict, str]:
+    """The full study's mean levels, and which of its repetitions they cover: with
+    ``talkers`` (``{"target": spec, "interferer": spec}``, the batch's voices) and a
+    ``speech_manifest.csv`` beside ``results_csv``, only the repetitions whose pair is
+    the batch's (a study that draws its voices per repetition speaks other talkers in
+    the others, whose levels the batch's paired differences do not cover)."""
     r = pd.read_csv(results_csv)
-    return {k: float(r[f"{k}_db"].mean()) for k in ("input", "rlsfi_1d", "rlsfi_2d")}
+    covered = "all its repetitions"
+    manifest = Path(results_csv).with_name("speech_manifest.csv")
+    if talkers and manifest.is_file() and "repetition" in r.columns:
+        pairs = pd.read_csv(manifest).groupby(["repetition", "role"]).voice.first().unstack()
+        keep = [int(k) for k, v in pairs.iterrows()
+                if all(v.get(role) == spec for role, spec in talkers.items())]
+        if not keep:
+            raise ValueError(f"--full {results_csv}: no repetition has the batch's talkers "
+                             f"({', '.join(f'{k} {v}' for k, v in talkers.items())}; "
+                             f"{manifest.name}); pass a study run with them")
+        r = r[r.repetition.isin(keep)]
+        covered = (f"its repetition{'s' if len(keep) > 1 else ''} "
+                   f"{', '.join(map(str, keep))} of {len(pairs)}, the one"
+                   f"{'s' if len(keep) > 1 else ''} with the batch's talkers ("
+                   + ", ".join(f"{k} {v}" for k, v in talkers.items()) + ")")
+    return {k: float(r[f"{k}_db"].mean()) for k in ("input", "rlsfi_1d", "rlsfi_2d")}, covered
 
 
-def report(table: pd.DataFrame, full_results_csv, out_dir) -> list[Path]:
-    """Calibrate, judge and plot (see the module docstring); returns the files."""
+def report(table: pd.DataFrame, full_results_csv, out_dir,
+           talkers: dict | None = None) -> list[Path]:
+    """Calibrate, judge and plot (see the module docstring); returns the files.
+    ``talkers``: the batch's voices (``{"target": spec, "interferer": spec}``), to
+    calibrate to the full study's repetitions that speak them (:func:`_full_omni`)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -136,7 +162,7 @@ def report(table: pd.DataFrame, full_results_csv, out_dir) -> list[Path]:
     ref = t[(t.pattern == "omni") & (t.volume_m3 == np.prod(DEFAULT_ROOM)) & (t.t60_s == 0.4)]
     if len(ref) != 1:
         raise ValueError("the omni run in the default room at T60 0.4 s is missing")
-    full, study = _full_omni(full_results_csv), _study()
+    (full, covered), study = _full_omni(full_results_csv, talkers), _study()
     for k in ("input", "rlsfi_1d", "rlsfi_2d"):
         t[f"{k}_cal_db"] = full[k] + t[f"{k}_db"] - float(ref[f"{k}_db"].iloc[0])
     t["gain_2d_db"] = t["rlsfi_2d_cal_db"] - t["input_cal_db"]
@@ -177,7 +203,8 @@ def report(table: pd.DataFrame, full_results_csv, out_dir) -> list[Path]:
              "the same in every run) per room, T60 and source pattern (facing the head). "
              "Levels are calibrated to the full study: the committed omni run "
              f"(input {full['input']:.2f} dB, 2-D {full['rlsfi_2d']:.2f} dB, mean over "
-             "both interferer heights) plus each run's paired difference to the batch's "
+             f"both interferer heights and {covered}) plus each run's paired "
+             "difference to the batch's "
              "omni / 6 x 5 x 3 m / 0.4 s run. The study: input "
              f"{study['input']:.2f} dB, 2-D {study['rlsfi_2d']:.2f} dB, 2-D gain "
              f"{study['rlsfi_2d'] - study['input']:+.2f} dB. Reproduced: input and 2-D "
@@ -223,7 +250,33 @@ def _parser() -> argparse.ArgumentParser:
                    help="cache directory (default: $HEADROOM_CACHE or ./.cache/headroom)")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress bars (default: shown)")
+    p.add_argument("--recalibrate", default=None, metavar="CSV",
+                   help="run no batch: take the batch means of CSV (a lab_sensitivity.csv "
+                   "this command wrote) and calibrate them again to --full, after the "
+                   "full study changed (default: off, run the batches)")
     return p
+
+
+#: Columns of the batch means :func:`run` returns (what ``--recalibrate`` reads back).
+BATCH_COLUMNS = ("pattern", "room", "volume_m3", "t60_s", "trials", "input_db",
+                 "rlsfi_1d_db", "rlsfi_2d_db")
+
+
+def batch_means(csv) -> pd.DataFrame:
+    """The batch means (:data:`BATCH_COLUMNS`) of a ``lab_sensitivity.csv`` :func:`report`
+    wrote, as :func:`run` returned them."""
+    t = pd.read_csv(csv)
+    missing = [c for c in BATCH_COLUMNS if c not in t.columns]
+    if missing:
+        raise ValueError(f"--recalibrate {csv}: no column(s) {', '.join(missing)}; pass a "
+                         "lab_sensitivity.csv written by python -m sim.batch.sensitivity")
+    return t[list(BATCH_COLUMNS)]
+
+
+def _talkers(scenario_path) -> dict:
+    """The batch scenario's voices by role (its ``speech`` section)."""
+    sp = load_scenario(scenario_path).speech
+    return {"target": sp.target, "interferer": sp.interferer}
 
 
 def _main(argv=None) -> int:
@@ -234,6 +287,13 @@ def _main(argv=None) -> int:
     if args.workers < 1 or (args.trials is not None and args.trials < 1):
         raise ValueError("--workers and --trials must be >= 1")
     writable_dir(args.report, "--report")                  # before the batches
+    if args.recalibrate is not None:
+        if not Path(args.recalibrate).is_file():
+            raise ValueError(f"--recalibrate {args.recalibrate}: not found")
+        files = report(batch_means(args.recalibrate), args.full, args.report,
+                       _talkers(args.scenario))
+        print(Path(files[1]).read_text())
+        return 0
     writable_dir(args.out, "--out")
     try:
         table = run(args.scenario, args.out, workers=args.workers, trials=args.trials,
@@ -241,7 +301,7 @@ def _main(argv=None) -> int:
     except KeyboardInterrupt:
         raise Interrupted(f"finished trials are kept in {args.out}; the same command "
                           "resumes them") from None
-    files = report(table, args.full, args.report)
+    files = report(table, args.full, args.report, _talkers(args.scenario))
     print(Path(files[1]).read_text())
     return 0
 
