@@ -296,7 +296,7 @@ def test_follow_policies_choose_without_the_truth(monkeypatch, policy, expect):
     a, decoy, frames = _policy_frames(monkeypatch)
     poses = np.arange(0.0, 4.0, 0.01)
     f = follow.followed_looks(np.zeros((12, 64000)), 16000, None, poses, policy,
-                              "srp_phat", 0.25, 0.125, wake_s=1.0)
+                              "srp_phat", 0.25, 0.125, wake_s=1.0, ratio=0.6)
     want = a if expect == "a" else decoy
     late = poses >= 2.0
     assert np.rad2deg(np.arccos(np.clip(f.directions.vectors[late] @ want, -1, 1))).max() < 1.0
@@ -334,10 +334,22 @@ def test_follow_wake_keeps_the_identity_when_the_track_is_lost(monkeypatch):
     monkeypatch.setattr(follow, "estimate_doa_frames", fake)
     poses = np.arange(0.0, 4.0, 0.01)
     f = follow.followed_looks(np.zeros((12, 64000)), 16000, None, poses, "wake",
-                              "srp_phat", 0.25, 0.125, wake_s=1.0)
+                              "srp_phat", 0.25, 0.125, wake_s=1.0, ratio=0.6)
     to_decoy = np.rad2deg(np.arccos(np.clip(f.looks @ decoy, -1, 1)))
     assert to_decoy.min() > 25.0
     assert np.rad2deg(np.arccos(np.clip(f.looks[-1] @ a2, -1, 1))) < 1.0
+    # wake's measured default (0.9): the returning target's peak, 0.8 of the decoy's,
+    # is no talker, so the look stays where the target was last heard (held, 5 deg off)
+    assert follow.FOLLOW_DETECTION_RATIO["wake"] == 0.9
+    held = follow.followed_looks(np.zeros((12, 64000)), 16000, None, poses, "wake",
+                                 "srp_phat", 0.25, 0.125, wake_s=1.0)
+    assert np.rad2deg(np.arccos(np.clip(held.looks[-1] @ a, -1, 1))) < 1.0
+    assert np.rad2deg(np.arccos(np.clip(held.looks @ decoy, -1, 1))).min() > 25.0
+    assert set(follow.FOLLOW_DETECTION_RATIO) == set(follow.POLICIES)
+    for bad in (0.0, 1.5):
+        with pytest.raises(ValueError, match=r"ratio must lie in \(0, 1\]"):
+            follow.followed_looks(np.zeros((12, 64000)), 16000, None, poses, "wake",
+                                  "srp_phat", 0.25, 0.125, ratio=bad)
 
 
 def _detected(vectors, strength):

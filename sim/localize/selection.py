@@ -78,7 +78,10 @@ MAX_SOURCES = 4
 #: (:func:`frame_detections`).
 MAX_FRAME_PEAKS = 3
 #: A frame's further peak is a talker when its spectrum is at least this share of the
-#: frame's largest (SRP-PHAT in [0, 1]; MUSIC's pseudo-spectrum >= 1).
+#: frame's largest (SRP-PHAT in [0, 1]; MUSIC's pseudo-spectrum >= 1). Not measured for
+#: the LOCATA tasks (sim.locata.tasks); the moving study passes its own measured ratio
+#: per policy (sim.study.follow.FOLLOW_DETECTION_RATIO: 0.9 for wake, where 0.6 kept
+#: the target in 78 % of the frames against 90 %, tools/frame_detection_ratio.py).
 FRAME_DETECTION_RATIO = 0.6
 
 

@@ -3,10 +3,11 @@
 The robot hears the scene's 12-channel mixture (every source's moving image), localises
 the talkers of every analysis frame (:func:`sim.localize.estimate.estimate_doa_frames`,
 ``motion.follow_frame_s`` long every ``motion.follow_hop_s``; the talkers of a
-frame detected by :func:`sim.localize.selection.frame_detections`, so the number of
-talkers is not given; ``study.n_sources: known`` gives the true count instead, labelled) and
-tracks them (:func:`sim.localize.tracking.track_directions`). Which track is the target
-is chosen without the truth (``study.target_selection``, :mod:`sim.localize.selection`):
+frame detected by :func:`sim.localize.selection.frame_detections` with the measured
+:data:`FOLLOW_DETECTION_RATIO` of the policy, so the number of talkers is not given;
+``study.n_sources: known`` gives the true count instead, labelled) and tracks them
+(:func:`sim.localize.tracking.track_directions`). Which track is the target is chosen
+without the truth (``study.target_selection``, :mod:`sim.localize.selection`):
 
 * ``wake`` -- the interferers start ``study.wake_s`` after the target (the scene's
   mixture with them silent before, for the robot and for the scores alike, which cover
@@ -48,9 +49,22 @@ from sim.localize.selection import (
 )
 from sim.localize.tracking import TrackerConfig, track_directions
 
-__all__ = ["FOLLOW", "FOLLOW_COLUMNS", "FollowedLooks", "follow_mode", "followed_looks",
-           "oracle_frame_looks", "follow_errors"]
+__all__ = ["FOLLOW", "FOLLOW_COLUMNS", "FOLLOW_DETECTION_RATIO", "FollowedLooks", "follow_mode", "followed_looks",
+           "looks_from_frames", "oracle_frame_looks", "follow_errors"]
 
+#: A frame's further peak is a talker when its spectrum is at least this share of the
+#: frame's largest (:func:`sim.localize.selection.frame_detections`), per
+#: ``study.target_selection``. Measured with ``tools/frame_detection_ratio.py --quick``
+#: (ratios 0.3 .. 1.0; the same framewise SRP-PHAT estimates for every ratio and
+#: policy; the share of the frames after the 1 s wake steered within 10 deg of the
+#: target) on scenarios/turning_head_estimated.yaml (18 scenes, 540 frames) and
+#: scenarios/walking_interferer.yaml (12 scenes, 276 frames): ``wake`` 90.2 % / 41.7 % at
+#: 0.9 (77.8 % / 40.2 % at the former 0.6, 87.4 % / 42.0 % at 0.85, 90.2 % / 41.3 % at
+#: 0.95; pooled 73.8 % against 65.1 %); ``front`` best at 0.6 (69.3 % / 43.1 %, 60.4 %
+#: pooled; 56.0 % at 0.9); ``loudest`` best at 1.0, the frame's strongest peak alone
+#: (49.4 % / 27.2 %). ``oracle`` (identity given) was not measured and takes wake's.
+#: docs/measurements.md, "Steering from estimates".
+FOLLOW_DETECTION_RATIO = {"wake": 0.9, "front": 0.6, "loudest": 1.0, "oracle": 0.9}
 #: The moving study's steering mode that follows the estimate.
 FOLLOW = "follow_estimate"
 #: Columns of the moving study's ``doa_errors.csv`` (one row per scene and frame).
@@ -149,6 +163,18 @@ def oracle_frame_looks(est, meas, by, truth_at, gate_deg: float):
     return np.array(looks), np.array(tracked)
 
 
+def _check_policy(policy: str, truth, ratio) -> None:
+    if ratio is not None and not 0.0 < float(ratio) <= 1.0:
+        raise ValueError(f"ratio must lie in (0, 1], got {ratio!r}")
+    if policy not in POLICIES:
+        raise ValueError(f"target_selection must be one of {', '.join(POLICIES)}, got "
+                         f"{policy!r}")
+    if (policy == "oracle") != (truth is not None):
+        raise ValueError("the truth is passed to 'oracle' only (identity given); the "
+                         f"policy {policy!r} " + ("needs it" if policy == "oracle" else
+                                                  "must not be given it"))
+
+
 def _truth_at(pose_t, tv):
     def at(t):
         return tv[min(int(np.searchsorted(pose_t, t, side="right")) - 1, len(tv) - 1)
@@ -159,7 +185,8 @@ def _truth_at(pose_t, tv):
 def followed_looks(mixture, fs: float, head, pose_times_s, policy: str, method: str,
                    frame_s: float, hop_s: float, grid: Directions | None = None, *,
                    wake_s: float = 1.0, n_sources: int | None = None,
-                   truth: Directions | None = None) -> FollowedLooks:
+                   truth: Directions | None = None,
+                   ratio: float | None = None) -> FollowedLooks:
     """The tracked target direction held at every pose time (see the module docstring).
 
     Parameters
@@ -187,19 +214,32 @@ def followed_looks(mixture, fs: float, head, pose_times_s, policy: str, method: 
     truth : Directions, optional
         The target's true head-frame direction at each pose time (P): read by
         ``oracle`` only (identity given), refused otherwise.
+    ratio : float, optional
+        A frame's peaks at least this share of its largest are its talkers (where the
+        count is estimated); default :data:`FOLLOW_DETECTION_RATIO` of ``policy``.
     """
-    if policy not in POLICIES:
-        raise ValueError(f"target_selection must be one of {', '.join(POLICIES)}, got "
-                         f"{policy!r}")
-    if (policy == "oracle") != (truth is not None):
-        raise ValueError("the truth is passed to 'oracle' only (identity given); the "
-                         f"policy {policy!r} " + ("needs it" if policy == "oracle" else
-                                                  "must not be given it"))
-    pose_t = np.asarray(pose_times_s, float)
+    _check_policy(policy, truth, ratio)
     n_peaks = MAX_FRAME_PEAKS if n_sources is None else int(n_sources)
     est = estimate_doa_frames(mixture, fs, head, n_peaks, method, grid,
                               frame_s=frame_s, hop_s=hop_s)
-    meas = frame_detections(est, n_sources)
+    return looks_from_frames(est, pose_times_s, policy, method, frame_s, wake_s=wake_s,
+                             n_sources=n_sources, truth=truth, ratio=ratio)
+
+
+def looks_from_frames(est, pose_times_s, policy: str, method: str, frame_s: float, *,
+                      wake_s: float = 1.0, n_sources: int | None = None,
+                      truth: Directions | None = None,
+                      ratio: float | None = None) -> FollowedLooks:
+    """:func:`followed_looks` from the framewise estimates ``est``
+    (:class:`sim.localize.estimate.FrameEstimates`, peaks strongest first, the frames
+    ``frame_s`` long) instead of the mixture: the frames' talkers
+    (:func:`sim.localize.selection.frame_detections` with ``ratio``, default
+    :data:`FOLLOW_DETECTION_RATIO` of ``policy``), their tracks and the policy's looks.
+    The other parameters are :func:`followed_looks`'."""
+    _check_policy(policy, truth, ratio)
+    ratio = FOLLOW_DETECTION_RATIO[policy] if ratio is None else float(ratio)
+    pose_t = np.asarray(pose_times_s, float)
+    meas = frame_detections(est, n_sources, ratio)
     config = TrackerConfig()
     by = _by_frame(track_directions(est.times_s, meas, config))
     if policy in TRUTHLESS:
