@@ -43,8 +43,9 @@ Outputs in DIR: ``results.sqlite``, ``trials.csv`` (one flat row per trial),
 ``summary.csv`` / ``summary.md`` (mean gain over the input and its 95 % confidence
 interval, Student t, per design, metric and condition: all trials, by number of
 interferers, by whether an interferer is out of the horizontal plane by more than
-``elevated_threshold_deg``), ``gains.png`` (gain distributions) and
-``gains_by_condition.png``.
+``elevated_threshold_deg``), ``gains.png`` (gain distributions),
+``gains_by_condition.png`` and ``speech_manifest.csv`` (every trial's utterances, its
+``repetition`` column the trial index; :func:`sim.batch.tasks.trials_manifest`).
 
 Modules: :mod:`~sim.batch.draws` (trial parameters from (seed, i)),
 :mod:`~sim.batch.tasks` (worker-side design and trial tasks), :mod:`~sim.batch.store`
