@@ -36,6 +36,10 @@ def _scenario(path: str, method: str):
     data = yaml.safe_load(Path(path).read_text())
     data["beamformer"]["methods"] = [method]
     data["motion"]["steering"] = ["follow_estimate"]
+    # the offline side is the one given the identity (the track nearest the true
+    # target), as the table labels it; the default wake would silence the interferer
+    # for the first second and score from there, unlike the stream's scores
+    data.setdefault("study", {})["target_selection"] = "oracle"
     return parse_scenario(data, base_dir=Path(path).parent, source=path)
 
 
