@@ -12,7 +12,7 @@ import pytest
 
 from sim.geometry import Directions
 from sim.localize.estimate import FrameEstimates
-from sim.localize.selection import TRUTHLESS
+from sim.localize.selection import POLICIES
 
 TOOL = Path(__file__).resolve().parents[1] / "tools" / "frame_detection_ratio.py"
 
@@ -45,13 +45,14 @@ def _scene():
 def test_ratio_table_scores_every_policy_after_the_wake():
     tool = _tool()
     t = tool.ratio_table([_scene()], [0.6, 1.0], 0.25, 1.0)
-    assert list(t.target_selection.unique()) == list(TRUTHLESS)
-    assert len(t) == 2 * len(TRUTHLESS)
+    assert list(t.target_selection.unique()) == list(POLICIES)
+    assert len(t) == 2 * len(POLICIES)
     assert (t.frames == int(np.sum(np.arange(0.125, 4.0, 0.125) >= 1.0))).all()
     by = t.set_index(["target_selection", "ratio"])
     # wake keeps the target it heard alone; loudest takes the louder decoy at any ratio
     assert by.loc[("wake", 0.6), "target_pct"] == pytest.approx(100.0)
     assert by.loc[("wake", 0.6), "median_error_deg"] < 1.0
+    assert by.loc[("oracle", 0.6), "target_pct"] == pytest.approx(100.0)   # given the truth
     # (all but the frame before the decoy's track is confirmed; measured 23 of 24)
     for r in (0.6, 1.0):
         assert by.loc[("loudest", r), "interferer_pct"] > 90.0

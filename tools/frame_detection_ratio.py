@@ -1,5 +1,5 @@
-"""Which frame detection ratio follows a moving target best? ``FRAME_DETECTION_RATIO``
-measured on a moving scenario.
+"""Which frame detection ratio follows a moving target best? The moving study's
+``sim.study.follow.FOLLOW_DETECTION_RATIO`` measured on a moving scenario.
 
 ``python tools/frame_detection_ratio.py SCENARIO [--quick] [--ratios R ...] [--out FILE]``
 renders every scene of a scenario with a ``motion`` section as the moving study does
@@ -8,7 +8,8 @@ interferers silent for the first ``study.wake_s``), localises each scene's mixtu
 frame by frame once (:func:`sim.localize.estimate.estimate_doa_frames`,
 ``motion.follow_method``, ``motion.follow_frame_s`` every ``motion.follow_hop_s``, at most
 :data:`sim.localize.selection.MAX_FRAME_PEAKS` peaks), and then, for every candidate
-ratio and every truthless policy, keeps the peaks at least that share of the frame's
+ratio and every policy (``oracle``, identity given, is handed the truth as the study
+hands it), keeps the peaks at least that share of the frame's
 largest (:func:`sim.localize.selection.frame_detections`), tracks them and chooses the
 look (:func:`sim.study.follow.looks_from_frames`). The same estimates serve every ratio
 and policy. Scored against the truth after the choice (:func:`sim.study.follow.
@@ -31,7 +32,7 @@ from sim.blas import blas_threads
 from sim.cli import Parser, run_cli
 from sim.evaluate.plan import dry_signals, run_plan
 from sim.localize.estimate import estimate_doa_frames
-from sim.localize.selection import MAX_FRAME_PEAKS, TRUTHLESS
+from sim.localize.selection import MAX_FRAME_PEAKS, POLICIES
 from sim.scenario import load_scenario
 from sim.scene import build_head, build_room
 from sim.study.follow import follow_errors, looks_from_frames
@@ -85,12 +86,13 @@ def ratio_table(scenes, ratios, frame_s: float, wake_s: float) -> pd.DataFrame:
     at the target and at an interferer (%), the median and 90th-percentile look error
     (deg), over all scenes."""
     rows = []
-    for policy in TRUTHLESS:
+    for policy in POLICIES:
         for ratio in ratios:
             errs = []
             for s, pose_t, dirs, others, est in scenes:
                 f = looks_from_frames(est, pose_t, policy, est.method, frame_s,
-                                      wake_s=wake_s, ratio=ratio)
+                                      wake_s=wake_s, ratio=ratio,
+                                      truth=dirs if policy == "oracle" else None)
                 e = follow_errors(f, pose_t, dirs, others)
                 errs.append(e[e.time_s >= wake_s])
             e = pd.concat(errs, ignore_index=True)
@@ -124,7 +126,7 @@ def _main(argv=None) -> int:
     table.to_csv(args.out, index=False, float_format="%.4f")
     print(f"{len(scenes)} scenes, frames from {sc.study.wake_s:g} s on:")
     print(table.round(2).to_string(index=False))
-    for policy in TRUTHLESS:
+    for policy in POLICIES:
         print(f"best ratio for {policy}: {best_ratio(table, policy):g}")
     print(f"wrote {args.out}")
     return 0

@@ -62,7 +62,8 @@ __all__ = ["FOLLOW", "FOLLOW_COLUMNS", "FOLLOW_DETECTION_RATIO", "FollowedLooks"
 #: 0.9 (77.8 % / 40.2 % at the former 0.6, 87.4 % / 42.0 % at 0.85, 90.2 % / 41.3 % at
 #: 0.95; pooled 73.8 % against 65.1 %); ``front`` best at 0.6 (69.3 % / 43.1 %, 60.4 %
 #: pooled; 56.0 % at 0.9); ``loudest`` best at 1.0, the frame's strongest peak alone
-#: (49.4 % / 27.2 %). ``oracle`` (identity given) was not measured and takes wake's.
+#: (49.4 % / 27.2 %); ``oracle`` (identity given) best at 0.9 (90.6 % / 54.3 %, 78.3 %
+#: pooled against 72.4 % at 0.6; 0.95 ties, with a larger median error).
 #: docs/measurements.md, "Steering from estimates".
 FOLLOW_DETECTION_RATIO = {"wake": 0.9, "front": 0.6, "loudest": 1.0, "oracle": 0.9}
 #: The moving study's steering mode that follows the estimate.
