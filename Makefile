@@ -82,8 +82,10 @@ reports-sensitivity: $(STAMP) run
 
 # the EARS head against the old nao_like head, beside the study (quick runs: short
 # speech, both heads; without --quick the full study twice, about 2 x the time of make run)
+# head_torso is left out: its BEM table (17 solves of 6466 vertices from 4.3 kHz) takes
+# hours on this 2-core machine (docs/bem_head.md); add mesh_head_torso once it is cached
 reports-heads: $(STAMP)
-	$(PY) -m sim.study.heads --quick --out reports
+	$(PY) -m sim.study.heads --quick --out reports --heads ears old_layout mesh_nao_like
 
 quick: $(STAMP)
 	$(PY) -m sim.run scenarios/two_speaker.yaml --out out/quick --quick

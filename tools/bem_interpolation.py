@@ -21,6 +21,7 @@ solves at the same frequencies, take them from there.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -98,7 +99,11 @@ def main(argv=None) -> int:
     freqs = freqs[freqs >= lo]
     rows = []
     for name in args.meshes:
-        head = make_head("mesh", mesh_path=name, layout="ears")
+        # direct solves at every fine frequency (no grid), the same cache entries
+        # (built from the positions as given, so that they project identically)
+        shipped = make_head("mesh", mesh_path=name, layout="ears")
+        head = dataclasses.replace(shipped, mic_positions_m=shipped.mics.given_m,
+                                   freq_grid_hz=None)
         t0 = time.perf_counter()
         head.solve(freqs)
         t_solve = time.perf_counter() - t0
