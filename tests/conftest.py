@@ -42,3 +42,16 @@ def pytest_runtest_makereport(item, call):
         rep.longrepr = (str(item.path), item.location[1] or 0,
                         f"Skipped: needs {EARS_POSITIONS} (the default head's microphone "
                         f"positions, package data of sim), not present")
+
+
+@pytest.fixture
+def clean_registries():
+    """Restore every registry (and the record of imported plugins) after the test: the
+    plugin, head-model and scene-generator tests register their own entries."""
+    from sim.scenario import plugins
+
+    saved = [(reg, dict(reg)) for reg in (*plugins.REGISTRIES.values(), plugins._IMPORTED)]
+    yield
+    for reg, before in saved:
+        reg.clear()
+        reg.update(before)

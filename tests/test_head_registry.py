@@ -22,23 +22,13 @@ from sim.head import (
 )
 from sim.head.contract import HeadContractError
 from sim.head.sphere import nao_like_head
-from sim.scenario import ScenarioError, parse_scenario, plugins
+from sim.scenario import ScenarioError, parse_scenario
 from sim.scenario.registries import registries_text
 from sim.scene import build_head
 
 ROOT = Path(__file__).resolve().parents[1]
 PLUGIN = ROOT / "examples" / "plugin_head.py"
 BUILTIN = ("sphere", "sofa", "freefield", "mesh")
-
-
-@pytest.fixture
-def clean_registries():
-    """Restore the registries (and the record of imported plugins) after the test."""
-    saved = [(reg, dict(reg)) for reg in (*plugins.REGISTRIES.values(), plugins._IMPORTED)]
-    yield
-    for reg, before in saved:
-        reg.clear()
-        reg.update(before)
 
 
 def _scenario(**head) -> dict:

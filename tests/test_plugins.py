@@ -36,16 +36,6 @@ def _level(reference, estimate, fs):
 '''
 
 
-@pytest.fixture
-def clean_registries():
-    """Restore the registries (and the record of imported plugins) after the test."""
-    saved = [(reg, dict(reg)) for reg in (*plugins.REGISTRIES.values(), plugins._IMPORTED)]
-    yield
-    for reg, before in saved:
-        reg.clear()
-        reg.update(before)
-
-
 def _plugin(tmp_path, name="plug.py", method="tp_method", metric="tp_metric", body=PLUGIN):
     path = tmp_path / name
     path.write_text(textwrap.dedent(body.format(method=method, metric=metric)))

@@ -34,16 +34,6 @@ def ring(scenario, n=3, radius_m=1.2):
 '''
 
 
-@pytest.fixture
-def clean_registries():
-    """Restore the registries (and the record of imported plugins) after the test."""
-    saved = [(reg, dict(reg)) for reg in (*plugins.REGISTRIES.values(), plugins._IMPORTED)]
-    yield
-    for reg, before in saved:
-        reg.clear()
-        reg.update(before)
-
-
 def _anechoic() -> dict:
     return yaml.safe_load((SC / "two_speaker_anechoic.yaml").read_text())
 
