@@ -35,6 +35,7 @@ def _scenario(tmp_path: Path, target: str | None = None, name="asr.yaml") -> Pat
     text = SCENARIO.read_text().replace("metrics: [fwsegsnr, si_sdr]",
                                         "metrics: [fwsegsnr, si_sdr, asr]")
     text = text.replace("repetitions: 3", "repetitions: 2")     # keeps the suite short
+    text = text.replace("quick_repetitions: 8", "quick_repetitions: 2")   # (quick runs)
     if target is not None:
         text = text.replace("target: builtin:slt", f"target: {target}")
     p = tmp_path / name

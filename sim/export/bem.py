@@ -91,7 +91,8 @@ def bem_main(argv=None) -> int:
     print(f"head: {head.describe()}")
     print(head.mics.report())
     freqs = np.fft.rfftfreq(args.taps, 1.0 / fs)
-    n_grid = len(head.grid_freqs(freqs))
+    plane = head.source_distance is None
+    n_grid = len(head.grid_freqs(freqs, plane))
     bar = _bar(n_grid, not args.no_progress)
     object.__setattr__(head, "progress", bar)
     executor = None
@@ -101,7 +102,7 @@ def bem_main(argv=None) -> int:
         executor = Executor(args.workers, args.scheduler)
         object.__setattr__(head, "executor", executor)
     try:
-        solved = head.solve(freqs)
+        solved = head.solve(freqs, plane)
     except KeyboardInterrupt:
         raise Interrupted(f"the solved frequencies are in the cache {head.cache.directory}; "
                           "run the same command again to resume") from None

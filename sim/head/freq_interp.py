@@ -138,4 +138,6 @@ def interpolate(freqs_hz, nodes_hz, order: int, at_node, shape: tuple,
         for k, w in zip(index[i], weight[i]):
             if w != 0.0:
                 out[i] += w * (values[k] if k >= 0 else np.conj(values[-k]))
+    if not static_limit:        # extrapolated to 0 Hz: a real response's DC is real
+        out[f == 0] = out[f == 0].real
     return out

@@ -318,16 +318,17 @@ class MeshHead:
         key = key_of(CACHE_KIND, self._key(self.band_of(freq_hz), freq_hz))
         return cache.path_for(CACHE_KIND, key).is_file()
 
-    def grid_freqs(self, freqs_hz) -> np.ndarray:
+    def grid_freqs(self, freqs_hz, plane: bool | None = None) -> np.ndarray:
         """The solved frequencies that :meth:`transfer` at ``freqs_hz`` needs, Hz
-        (positive, sorted): the grid points of every stencil (both the plane-wave and
-        the point-source one), or ``freqs_hz`` itself without a grid."""
+        (positive, sorted): the nodes of its stencils, for plane waves (``plane``
+        True), point sources (False) or both (None), or ``freqs_hz`` itself without a
+        grid."""
         f = check_freqs(freqs_hz)
         if self.freq_grid_hz is None:
             return np.unique(f[f > 0])
         nodes = self._nodes(f)
         ks = []
-        for lim in (True, False):
+        for lim in ((True, False) if plane is None else (bool(plane),)):
             index, weight = stencil(f, nodes, self.interp_order, lim)
             ks.append(np.abs(index[weight != 0]))      # on a node: itself only
         k = np.unique(np.concatenate(ks))
@@ -337,11 +338,11 @@ class MeshHead:
         return grid_nodes(float(np.max(f)) if np.size(f) else 0.0, self.freq_grid_hz,
                           self.interp_order)
 
-    def solve(self, freqs_hz) -> int:
+    def solve(self, freqs_hz, plane: bool | None = None) -> int:
         """Solve (or find in the cache) what :meth:`transfer` at ``freqs_hz`` needs
-        (:meth:`grid_freqs`); returns how many were solved. Uses :attr:`executor` where
-        given, and reports :attr:`progress`."""
-        f = self.grid_freqs(freqs_hz)
+        (:meth:`grid_freqs`, ``plane`` as there); returns how many were solved. Uses
+        :attr:`executor` where given, and reports :attr:`progress`."""
+        f = self.grid_freqs(freqs_hz, plane)
         if f.size:
             self.check_fmax(float(f.max()))
         cache = self._cache()
@@ -381,7 +382,8 @@ class MeshHead:
             Frequencies in Hz, >= 0. With :attr:`freq_grid_hz` (the default) each is
             interpolated between the solved nodes around it (exact on them); 0
             gives the static limit of plane waves, exactly 1 (for a point source,
-            whose static field is not uniform, the grid's extrapolation to 0).
+            whose static field is not uniform, the real part of the grid's extrapolation
+            to 0).
         directions : Directions
             M directions of arrival (from the head centre towards the source).
         distance : float or array_like of shape (M,), optional
@@ -406,9 +408,9 @@ class MeshHead:
             checked = check_distance(np.where(plane, 2 * self.radius + 1.0, d),
                                      directions.n, minimum=self.radius)
             r = np.where(plane, np.inf, checked)
-        self.solve(f)
+        plane = r is None or bool(np.all(np.isinf(r)))
+        self.solve(f, plane)
         if self.freq_grid_hz is not None:
-            plane = r is None or bool(np.all(np.isinf(r)))
             return interpolate(f, self._nodes(f), self.interp_order,
                                lambda fk: self._field(fk, directions, r),
                                (directions.n, self.n_mics), static_limit=plane)
