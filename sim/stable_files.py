@@ -3,7 +3,7 @@
 The committed reports under ``reports/`` are the output of ``make run``. On another CPU
 (another OpenBLAS kernel: FMA or not, another summation order) the scores move by
 rounding: between the Haswell and SandyBridge kernels at most 1.2e-5 dB in the full
-study and 6.7e-5 dB in the quick one (fwSegSNR of one scene;
+study and 4.9e-5 dB in the quick one (fwSegSNR of one scene;
 ``tools/compare_kernels.py --compare``), and a value printed to four decimals then flips
 at a rounding boundary: a fresh clone came back with changed files (the quick study on
 the second kernel into a fresh folder: nine, among them ``fwsegsnr.csv``, ``results.csv``,
@@ -42,8 +42,8 @@ __all__ = ["PORTABILITY_BOUND", "AUDIO_BOUND_LSB", "texts_agree", "write_text",
            "write_csv", "write_parquet", "write_pcm16"]
 
 #: Largest difference between two machines' values that is no change (absolute, in the
-#: values' own units; measured between OpenBLAS kernels: 1.2e-5 dB full study, 6.7e-5
-#: dB quick study).
+#: values' own units; measured between OpenBLAS kernels: 1.2e-5 dB full study, 4.9e-5
+#: dB quick study of 8 repetitions, docs/measurements.md).
 PORTABILITY_BOUND = 1e-4
 #: Largest difference of a 16-bit sample (in steps of the grid) that is no change.
 AUDIO_BOUND_LSB = 1

@@ -76,9 +76,12 @@ MARGIN_2D_OVER_INPUT_DB = 2.5
 #: docs/measurements.md). .ci/run checks this table under a second kernel. Any real
 #: change of a stage (speech material or levels, RIRs, head model, design, FIR, metric)
 #: moves at least one of the 238 numbers by far more. The file holds the engine's
-#: float32 fwSegSNR analysis (sim.evaluate.scenes.ANALYSIS_DTYPE); it was checked
-#: against the previous file, made by the float64 analysis: every number within
-#: 9.9e-5 dB (the float32 error; docs/measurements.md).
+#: float32 fwSegSNR analysis (sim.evaluate.scenes.ANALYSIS_DTYPE: float32 spectra,
+#: float64 band sums). Regenerated when the band sums became float64 (a float32 sgemm's
+#: kernel rounding decided some bands): every number moved by at most 9.0e-5 dB, and
+#: the file now lies within 2.5e-5 dB of the faithful float64 analysis (the old one:
+#: 8.8e-5 dB); the rounding floor of silent frames (sim.metrics.fwseg.ROUNDING_FLOOR)
+#: changes none of its numbers (the table with the floor at 0 is identical).
 GOLDEN_ATOL_DB = 5e-5
 
 

@@ -87,6 +87,21 @@ def test_geometric_fit_is_the_least_squares_optimum():
         assert np.sum(res ** 2) > best
 
 
+def test_fit_is_polished_to_the_minimum_itself():
+    """least_squares stops anywhere within ~1e-12 of the flat minimum, where rounding
+    (the BLAS kernel) decides; the Gauss-Newton polish returns the minimum to rounding
+    from any start that close, so another CPU gets the same head."""
+    from sim.head.measured import _polish
+
+    p = _synthetic(n=12, noise=2e-3, seed=3)
+    fit = fit_sphere(p)
+    v = np.r_[fit.centre_m, fit.radius_m]
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        w = _polish(p, v + 1e-9 * rng.standard_normal(4))
+        np.testing.assert_allclose(w, v, rtol=0, atol=2e-17)
+
+
 def test_fit_refuses_coplanar_points():
     ang = np.linspace(0, 2 * np.pi, 6, endpoint=False)
     p = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(6)]) * 0.05

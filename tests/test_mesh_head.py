@@ -5,6 +5,8 @@ potential operators, the static limit, refinement.
 The solving tests use coarse icospheres (162 and 642 vertices) at a few low
 frequencies; the first solve in a process compiles bempp's OpenCL kernels."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -351,3 +353,57 @@ def test_tabulated_mesh_head_reads_back_its_bins(cache):
     want = head.transfer(f, grid)
     assert np.max(np.abs(table.transfer(f, grid) - want)) < 1e-9 * np.max(np.abs(want))
     assert "BEM mesh head" in table.describe() and "tabulated" in table.describe()
+
+
+#: The body of the test below, run in a fresh Python: the suite's own process has
+#: solved with OpenCL by then, and a fork would inherit that context.
+_WORKERS_SCRIPT = """
+import sys, warnings, numpy as np
+sys.path.insert(0, sys.argv[1])
+from test_mesh_head import sphere_mesh, mics
+from sim.cache import Cache
+from sim.evaluate.executor import Executor
+from sim.geometry import fibonacci_grid
+from sim.head.bem_solve import backend, fork_safe
+from sim.head.mesh import MeshHead
+tmp, f, dirs = sys.argv[2], [150.0, 300.0, 450.0], fibonacci_grid(20)
+assert fork_safe()
+with Executor(workers=2) as ex:
+    head = MeshHead(sphere_mesh(1), mics(), cache=Cache(tmp + '/a'), executor=ex,
+                    freq_grid_hz=None)
+    assert head.solve(f) == 3
+serial = MeshHead(sphere_mesh(1), mics(), cache=Cache(tmp + '/b'), freq_grid_hz=None)
+want = serial.transfer(f, dirs)
+got = MeshHead(sphere_mesh(1), mics(), cache=Cache(tmp + '/a'),
+               freq_grid_hz=None).transfer(f, dirs)
+print('relative difference', np.max(np.abs(got - want)) / np.max(np.abs(want)))
+assert np.max(np.abs(got - want)) < 1e-10 * np.max(np.abs(want))
+if backend() == 'opencl':
+    assert not fork_safe()
+    with Executor(workers=2) as ex:
+        again = MeshHead(sphere_mesh(1), mics(), cache=Cache(tmp + '/c'), executor=ex,
+                         freq_grid_hz=None)
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter('always')
+            assert again.solve(f[:2]) == 2
+        assert any('solved here' in str(x.message) for x in w)
+print('ok', backend())
+"""
+
+
+@pytest.mark.slow
+def test_workers_solve_for_real_and_agree_with_one_process(tmp_path):
+    """Two forked workers solve a 42-vertex sphere at three frequencies (bempp for real,
+    OpenCL where installed) into the cache; the transfer read from their solutions
+    equals the one solved in the parent. Once the parent has made its OpenCL context,
+    which forked workers cannot use (measured: they hang), the head solves in the
+    parent instead, with a warning."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    tests = Path(__file__).resolve().parent
+    env = {**os.environ, "PYTHONPATH": str(tests.parent)}
+    run = subprocess.run([sys.executable, "-c", _WORKERS_SCRIPT, str(tests), str(tmp_path)],
+                         capture_output=True, text=True, timeout=900, env=env)
+    assert run.returncode == 0 and "ok" in run.stdout, run.stdout + run.stderr[-2000:]

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.fft
 
 from sim.metrics import (
     FwSegSnrReference,
@@ -444,6 +445,56 @@ def test_fwsegsnr_float32_close_to_float64(seed, snr_db):
     # float64 input to the float32 analysis: cast block by block, same values
     np.testing.assert_allclose(FwSegSnrReference(clean, FS, dtype=np.float32).score_frames(y),
                                f32, rtol=0, atol=1e-9)
+
+
+def test_fwsegsnr_float32_band_sums_are_float64(clean):
+    # Only the spectra are float32: the band sums are a float64 product of them, so the
+    # BLAS kernel's rounding (1e-16 then, 1e-7 in a float32 sgemm) cannot decide a band
+    # whose reference and processed energies agree to 1e-7. A float32 product misses
+    # this by ~1e-7 relative.
+    p = metrics.fwsegsnr_params(FS)
+    window, bank = metrics._filter_bank(p, np.float32)
+    assert window.dtype == np.float32 and bank.dtype == np.float64
+    x = clean[:20 * p["skiprate"] + p["winlength"]]
+    got = metrics._band_energies(x, 20, p, (window, bank))
+    seg = np.add(x, np.float32(metrics._EPS), dtype=np.float32)
+    frames = np.lib.stride_tricks.sliding_window_view(seg, p["winlength"])[::p["skiprate"]][:20]
+    spec = np.abs(scipy.fft.rfft(frames * window, n=p["n_fft"], axis=1)[:, :p["n_fftby2"]])
+    band = spec.astype(np.float64) @ bank
+    np.testing.assert_allclose(got, band[:, :-1] / band[:, -1:], rtol=1e-13, atol=0)
+
+
+def test_rounding_noise_in_silence_counts_as_silence(clean, monkeypatch):
+    # A simulated reference is not exactly 0 before its first sound: an FFT
+    # convolution leaves rounding noise of about eps times its peak there, as large
+    # as the eps comp_fwseg.m adds, and the noise's pattern (which any rounding
+    # change redraws) then sets those frames' SNR. Below ROUNDING_FLOOR of the peak a
+    # sample is the 0 it stands for: every realisation scores as exact silence.
+    quiet = int(0.2 * FS)
+    ref = clean.copy()
+    ref[:quiet] = 0.0
+    rng = np.random.default_rng(11)
+    residual = 1e-5 * rng.standard_normal(ref.size)      # the processed side hears a little
+    y = ref + residual
+
+    def noisy(seed):
+        r = ref.copy()
+        r[:quiet] = 2e-16 * np.abs(clean).max() * np.random.default_rng(seed).standard_normal(quiet)
+        return r
+
+    exact = fwsegsnr_frames(ref, y, FS)
+    for seed in (1, 2):
+        np.testing.assert_array_equal(fwsegsnr_frames(noisy(seed), y, FS), exact)
+    # without the floor the noise decides: two realisations disagree
+    monkeypatch.setattr(metrics, "ROUNDING_FLOOR", 0.0)
+    a, b = fwsegsnr_frames(noisy(1), y, FS), fwsegsnr_frames(noisy(2), y, FS)
+    assert abs(a.mean() - b.mean()) > 1e-3
+    # a real signal far below the speech (1e-11 of its peak) is not touched
+    r = ref.copy()
+    r[:quiet] = 1e-11 * np.abs(clean).max() * rng.standard_normal(quiet)
+    monkeypatch.setattr(metrics, "ROUNDING_FLOOR", 1e-13)
+    np.testing.assert_allclose(fwsegsnr_frames(r, y, FS),
+                               matlab_fwseg(r, y, FS, return_frames=True), atol=1e-9)
 
 
 def test_fwsegsnr_checked_and_dtype_arguments(clean):

@@ -184,7 +184,32 @@ def fit_sphere(points) -> SphereFit:
     res = least_squares(lambda v: np.linalg.norm(p - v[:3], axis=1) - v[3],
                         np.r_[start.centre_m, start.radius_m], xtol=1e-15, ftol=1e-15,
                         gtol=1e-15)
-    return _fit_of(p, res.x[:3], abs(float(res.x[3])))
+    v = _polish(p, res.x)
+    return _fit_of(p, v[:3], abs(float(v[3])))
+
+
+#: Gauss-Newton steps that polish the fit (:func:`_polish`).
+_POLISH_STEPS = 8
+
+
+def _polish(p: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Gauss-Newton steps from ``least_squares``' answer ``v`` (centre, radius).
+
+    Why: the minimum is flat, so ``least_squares`` stops anywhere within about 1e-12
+    of it, and where depends on rounding: OpenBLAS's Haswell and SandyBridge kernels
+    gave radii 5e-13 apart and microphone directions 8e-11 apart, which the
+    sphere series turned into transfer functions 1e-9 apart, and the fwSegSNR into
+    1e-4 dB. Gauss-Newton converges to the minimum itself (linearly, at the rate of
+    the residuals over the radius, about 1e-2 here), so these steps leave only the
+    rounding of the last one.
+    """
+    v = np.array(v, dtype=float)
+    for _ in range(_POLISH_STEPS):
+        d = p - v[:3]
+        dist = np.linalg.norm(d, axis=1)
+        jac = np.column_stack([-d / dist[:, None], -np.ones(len(p))])
+        v = v - np.linalg.lstsq(jac, dist - v[3], rcond=None)[0]
+    return v
 
 
 def sphere_head_from_positions(points, *, placement: str = "project",

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,7 +36,13 @@ import numpy as np
 from sim.checks import check_freqs
 from sim.geometry import SPEED_OF_SOUND, Directions
 from sim.head.base import check_distance
-from sim.head.bem_solve import FORMULATION, bytes_needed, field_from_densities, solve_densities
+from sim.head.bem_solve import (
+    FORMULATION,
+    bytes_needed,
+    field_from_densities,
+    fork_safe,
+    solve_densities,
+)
 from sim.head.freq_interp import grid_nodes, interpolate, stencil
 from sim.head.mesh_geometry import (
     MAX_MIC_DISPLACEMENT_M,
@@ -350,8 +357,18 @@ class MeshHead:
         done = f.size - len(todo)
         if self.progress is not None:
             self.progress(done, f.size)
-        # workers hand their solutions over through the cache: without one, solve here
-        if self.executor is not None and len(todo) > 1 and cache.enabled:
+        # workers hand their solutions over through the cache: without one, solve here;
+        # and here too where forked workers would inherit this process's OpenCL
+        parallel = self.executor is not None and len(todo) > 1 and cache.enabled
+        forks = parallel and not self.executor.distributed and self.executor.workers > 1
+        if forks and not fork_safe():
+            warnings.warn("this process has already solved with bempp's OpenCL, which a "
+                          f"forked worker cannot use: the {len(todo)} frequencies are "
+                          "solved here, one after the other (solve in a fresh process, "
+                          "or on a Dask scheduler, to spread them)", RuntimeWarning,
+                          stacklevel=2)
+            parallel = False
+        if parallel:
             import dataclasses
 
             # the workers get a plain copy (no executor, no progress bar), built from the

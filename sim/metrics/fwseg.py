@@ -14,7 +14,9 @@ MaryamHoss/UBESD/comp_fwseg.m, and cross-read against the pysepm port
 1. Both signals are truncated to ``len = min(T1, T2)`` and MATLAB ``eps``
    (2.2204e-16) is added to every sample of both (``data(1:len)+eps``).
    Different lengths are therefore *not* an error: trailing samples of the
-   longer signal are ignored.
+   longer signal are ignored. Only here the code is departed from: a frame with
+   no sample above :data:`ROUNDING_FLOOR` times the signal's peak is taken as
+   exact silence, eps alone (see *Rounding floor* below).
 2. ``winlength = round(30*fs/1000)`` (MATLAB round, halves away from zero),
    ``skiprate = floor(winlength/4)``, ``max_freq = fs/2``, 25 bands,
    ``n_fft = 2^nextpow2(2*winlength)``, ``n_fftby2 = n_fft/2``, ``gamma = 0.2``.
@@ -82,6 +84,22 @@ Consequences of the definition (tested in ``tests/test_metrics.py``):
   (``|x| ~ 1e-13``) would be affected by the offset. Integer PCM is not
   rescaled here (MATLAB's wavread would scale it to [-1, 1]).
 
+Rounding floor. comp_fwseg.m reads wav files, whose digital silence is exactly 0,
+so a silent frame is ``eps`` everywhere. A simulated signal is not: where its
+exact value is 0 (the reference image before the direct sound arrives), an FFT
+convolution leaves rounding noise of about ``eps`` times its peak, as large as
+the added ``eps`` itself. Such a frame's normalised spectrum is then shaped by
+that noise, and its SNR moves by several dB with the BLAS kernel or the FFT
+library (measured on the quick study: frames at 3e-16 of the peak, their SNR
+7.0 dB under OpenBLAS's Haswell kernel, 2.3 dB under SandyBridge, 4.4e-3 dB on
+the score). So a frame none of whose samples exceeds ``ROUNDING_FLOOR *
+max|x|`` (the peak over the scored samples) counts as the silence it stands for.
+On the study's signals such noise lies at 1e-16 of the peak and the quietest
+frames with real content at 1e-11, and ``ROUNDING_FLOOR = 1e-13`` sits between
+them; a frame with any real content is not touched, and for wav input (whose
+nonzero samples are at least 2^-15 of full scale for 16 bits) nothing is, so the
+score is comp_fwseg.m's.
+
 Implementation: frames are processed in blocks of 512 (one real FFT per
 block, one matrix product for the 25 band filters and the spectrum's area),
 without per-frame Python loops; see :class:`FwSegSnrReference` to reuse the
@@ -99,8 +117,8 @@ import scipy.fft
 from sim.checks import sampling_rate
 from sim.metrics.signals import as_signal
 
-__all__ = ["FWSEG_MIN_DB", "FWSEG_MAX_DB", "FwSegSnrReference", "fwsegsnr",
-           "fwsegsnr_frames", "fwsegsnr_params"]
+__all__ = ["FWSEG_MIN_DB", "FWSEG_MAX_DB", "ROUNDING_FLOOR", "FwSegSnrReference",
+           "fwsegsnr", "fwsegsnr_frames", "fwsegsnr_params"]
 
 #: Per-frame clamp of the reference implementation, dB.
 FWSEG_MIN_DB = -10.0
@@ -108,6 +126,13 @@ FWSEG_MAX_DB = 35.0
 
 #: MATLAB's ``eps`` (= np.finfo(float).eps = 2.2204e-16).
 _EPS = float(np.finfo(np.float64).eps)
+
+#: A frame with no sample above this fraction of the signal's peak magnitude holds
+#: only the rounding noise of float arithmetic where the exact value is 0, and is
+#: scored as exact silence (module docstring, *Rounding floor*). Measured on the
+#: quick study's 2016 scores: that noise at 1e-16 of the peak, the quietest frame
+#: with real content at 1e-11.
+ROUNDING_FLOOR = 1e-13
 
 #: Critical-band centre frequencies (Hz) of comp_fwseg.m (Pellom & Hansen tables).
 _CENT_FREQ = np.array([
@@ -190,12 +215,13 @@ def _num_frames(length: int, winlength: int, skiprate: int) -> int:
 
 
 def _filter_bank(p: dict, dtype) -> tuple[np.ndarray, np.ndarray]:
-    """The analysis window (winlength,) and the band matrix (n_fftby2, 26) in ``dtype``.
+    """The analysis window (winlength,) in ``dtype`` and the band matrix (n_fftby2, 26),
+    float64.
 
     Columns 0..24 are the critical-band filters, column 25 is all ones: one matrix
     product gives the 25 band sums and the spectrum's area (bins 0..n_fftby2-1).
     """
-    bank = np.zeros((p["n_fftby2"], _CENT_FREQ.size + 1), dtype=dtype)
+    bank = np.zeros((p["n_fftby2"], _CENT_FREQ.size + 1))
     bank[:, :-1] = p["crit_filter"].T
     bank[:, -1] = 1.0
     return p["window"].astype(dtype), bank
@@ -205,22 +231,33 @@ def _band_energies(x: np.ndarray, n_frames: int, p: dict,
                    bank: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """Normalised critical-band energies, shape (n_frames, 25), float64, of ``x + eps``.
 
-    The arithmetic runs in the dtype of ``bank`` (:func:`_filter_bank`); MATLAB's eps
-    is added block by block, so the signal is never copied whole.
+    The spectra are computed in the dtype of the window (:func:`_filter_bank`), the
+    band sums in float64. MATLAB's eps is added frame by frame, block by block, so the
+    signal is never copied whole; a frame with no sample above :data:`ROUNDING_FLOOR`
+    times the peak of ``x`` is taken as exact silence (eps alone).
     """
     win, skip = p["winlength"], p["skiprate"]
     n_fft, half = p["n_fft"], p["n_fftby2"]
     window, matrix = bank
-    eps = matrix.dtype.type(_EPS)
+    dtype = window.dtype
+    eps = dtype.type(_EPS)
+    floor = ROUNDING_FLOOR * float(np.max(np.abs(x[:(n_frames - 1) * skip + win])))
     out = np.empty((n_frames, matrix.shape[1] - 1))
     for s in range(0, n_frames, _CHUNK_FRAMES):         # blocks bound memory (and fit caches)
         e = min(s + _CHUNK_FRAMES, n_frames)
-        seg = np.add(x[s * skip:(e - 1) * skip + win], eps, dtype=matrix.dtype)
-        frames = np.lib.stride_tricks.sliding_window_view(seg, win)[::skip]
+        frames = np.lib.stride_tricks.sliding_window_view(
+            x[s * skip:(e - 1) * skip + win], win)[::skip]
+        silent = np.abs(frames).max(axis=1) <= floor
+        frames = np.add(frames, eps, dtype=dtype)
+        frames[silent] = eps                            # nothing but rounding: silence
         spec = np.abs(scipy.fft.rfft(frames * window, n=n_fft, axis=1, workers=1)[:, :half])
         # MATLAB divides the spectrum by its area (bins 1..n_fftby2) and then
         # filters; dividing the 25 band sums instead is the same up to rounding.
-        band = spec @ matrix
+        # The product is float64 whatever the spectra: a float32 sgemm rounds by the
+        # BLAS kernel at 1e-7, which decides a band whose reference and processed
+        # energies agree to 1e-7 (one such frame of the quick study moved by 0.5 dB
+        # between OpenBLAS's Haswell and SandyBridge kernels, its score by 2.6e-4 dB).
+        band = spec.astype(np.float64, copy=False) @ matrix
         out[s:e] = band[:, :-1] / band[:, -1:]
     return out
 
@@ -250,10 +287,11 @@ class FwSegSnrReference:
     fs : float
         Sampling rate, Hz.
     dtype : {numpy.float64, numpy.float32}, optional
-        Precision of the STFT and the band filtering (the per-frame SNRs are always
+        Precision of the STFT (the band sums and the per-frame SNRs are always
         float64). float64 (default) is the faithful transcription of comp_fwseg.m;
-        float32 halves the memory traffic and is about twice as fast; its error on
-        the study's signals is measured in ``docs/measurements.md``.
+        float32 halves the spectra's memory traffic and was measured 1.7x faster
+        (median of 15 interleaved scores of a 15 s signal, a loaded 2-core machine);
+        its error on the study's signals is measured in ``docs/measurements.md``.
 
     Attributes
     ----------
