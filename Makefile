@@ -80,12 +80,13 @@ reports-variants: $(STAMP)
 reports-sensitivity: $(STAMP) run
 	$(PY) -m sim.batch.sensitivity --report reports --full reports/results.csv
 
-# the EARS head against the old nao_like head, beside the study (quick runs: short
-# speech, both heads; without --quick the full study twice, about 2 x the time of make run)
-# head_torso is left out: its BEM table (17 solves of 6466 vertices from 4.3 kHz) takes
-# hours on this 2-core machine (docs/bem_head.md); add mesh_head_torso once it is cached
+# the study's array on four heads, beside the study (quick runs: short speech; without
+# --quick the full study four times). The BEM heads' tables are solved on the first run
+# and cached: nao_like about 30 min, head_torso (17 band-1 solves of 6466 vertices)
+# about 2.5 h on this 2-core machine (docs/bem_head.md)
 reports-heads: $(STAMP)
-	$(PY) -m sim.study.heads --quick --out reports --heads ears old_layout mesh_nao_like
+	$(PY) -m sim.study.heads --quick --out reports --heads ears old_layout mesh_nao_like \
+		mesh_head_torso
 
 quick: $(STAMP)
 	$(PY) -m sim.run scenarios/two_speaker.yaml --out out/quick --quick

@@ -58,7 +58,8 @@ def _figs(g2_90):
     s = sc.groupby(["theta_int_deg", "target_azimuth_deg"], sort=False).mean().reset_index()
     out = dict(gains(s), di2d_above11_pct=92.0, di2d_min_db=9.7, di2d_max_db=11.6,
                di1d_below0_pct=100.0, di1d_min_db=-21.7, di1d_min_hz=1922.0,
-               di1d_at400_db=-1.1,
+               di1d_at400_db=-1.1, wng1d_mean_db=-18.9, wng1d_bound_pct=54.0,
+               wng2d_mean_db=-8.0, wng2d_bound_pct=14.0,
                margin_2d_1d_min_db=float((s.rlsfi_2d_db - s.rlsfi_1d_db).min()), head="h",
                intervals=gain_intervals(sc))
     out["claim_0"] = ("a claim", True)
@@ -128,3 +129,31 @@ def test_cli_bad_workers_is_one_line(capsys, tmp_path):
     assert main(["--workers", "0", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--workers" in err[0]
+
+
+def test_head_figures_read_the_designs_wng_against_their_bound():
+    """The WNG figures of a run: the mean over 300..5000 Hz and the share of it at the
+    scenario's bound, from the design curves (here 3 of 5 frequencies of the 1-D design
+    at -20 dB, none of the 2-D design's)."""
+    from types import SimpleNamespace
+
+    from sim.study.heads import head_figures
+    from sim.study.result import StudyResult
+
+    f = np.array([500.0, 1000.0, 2000.0, 3000.0, 4000.0])
+    curves = pd.concat([pd.DataFrame({
+        "freq_hz": f, "method": m, "look_azimuth_deg": 90.0, "look_theta_deg": 90.0,
+        "wng_db": w, "di_db": di}) for m, w, di in (
+            ("rlsfi_1d", [-20.0, -20.0, -19.995, -12.0, -8.0], [-2.0, -5, -9, -3, 1]),
+            ("rlsfi_2d", [-19.5, -10.0, -5.0, 0.0, 2.5], [9.0, 10, 11.5, 12, 11.8]))],
+        ignore_index=True)
+    plan = SimpleNamespace(methods=("rlsfi_1d", "rlsfi_2d"), metrics=("fwsegsnr",),
+                           method_params={"rlsfi_1d": {"wng_db": -20.0},
+                                          "rlsfi_2d": {"wng_db": -20.0}})
+    scenes = _scenes(4.0).assign(interferer_azimuth_deg=15.0)
+    res = StudyResult(scenes=scenes, designs={}, design_curves=curves, plan=plan)
+    fig = head_figures(res)
+    assert fig["wng1d_mean_db"] == pytest.approx(np.mean([-20, -20, -19.995, -12, -8]))
+    assert fig["wng1d_bound_pct"] == pytest.approx(60.0)
+    assert fig["wng2d_bound_pct"] == 0.0 and fig["wng2d_mean_db"] == pytest.approx(-6.4)
+    assert fig["di1d_at400_db"] == -2.0 and fig["di2d_max_db"] == 12.0

@@ -162,6 +162,7 @@ def test_one_repetition_makes_no_interval_claim():
     cl = claims(summary_table(one), scenes=one)
     text = " ".join(c["evidence"] for c in cl)
     assert "interval above 0" not in text and "at 95 %" not in text and "TOST" not in text
+    assert "interval below 0" not in text and "criterion: the estimate below 0" in text
     assert "one repetition" in cl[0]["evidence"] and "one repetition" in cl[1]["evidence"]
     assert "cannot be tested with one repetition" in cl[2]["evidence"]
     assert cl[0]["reproduced"] is True            # the estimates still decide the claim

@@ -77,7 +77,8 @@ def _elevation_claims(scenes: pd.DataFrame, t_out: float, margin_db: float) -> l
         "evidence": f"mean 1-D gain {txt[('rlsfi_1d', 'in')]} dB at 90 deg, "
                     f"{txt[('rlsfi_1d', 'out')]} dB at {t_out:g} deg (change "
                     f"{iv1.text(2, sign=True)} dB, {n}; criterion: the "
-                    f"change's interval below 0); study: 2.14 -> 1.11 dB (-1.03 dB)"}, {
+                    + ("estimate below 0" if one else "change's interval below 0")
+                    + "); study: 2.14 -> 1.11 dB (-1.03 dB)"}, {
         "claim": "The 2-D gain does not shrink (or shrinks less than the 1-D gain) when "
                  "the interferer leaves the design plane",
         "reproduced": bool(same or less),

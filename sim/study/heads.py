@@ -7,7 +7,8 @@ the default), the old invented layout on an 87.5 mm sphere
 (``scenarios/two_speaker_mesh_nao_like.yaml``, ``..._mesh_head_torso.yaml``:
 :class:`sim.head.mesh.MeshHead`, tabulated). It writes ``head_comparison.md`` and
 ``head_comparison.csv``: per head the DI figures of both RLSFI designs (the 1-D DI near
-400 Hz, where the study has its 1-D maximum, among them), the 1-D and 2-D gains (output
+400 Hz, where the study has its 1-D maximum, among them) and their WNG (mean, and the
+share of the band at the WNG bound), the 1-D and 2-D gains (output
 minus input fwSegSNR, mean over the target azimuths) with the interferer at head height
 and raised, the share of the gap between the sphere's 2-D gain and the study's that
 each head closes, and whether each of the study's claims reproduces; the study's values
@@ -18,7 +19,7 @@ Every fwSegSNR figure carries its 95 % interval: the t interval over the study's
 repetitions (each repetition's mean over its scenes is one independent value, as in
 the study's tables, :func:`sim.evaluate.tables.pooled_interval`), printed as
 ``estimate ± half-width`` and in the CSV's ``<head>_ci95_low`` / ``<head>_ci95_high``.
-The DI figures come from the designs alone (no seed enters them) and have none.
+The DI and WNG figures come from the designs alone (no seed enters them) and have none.
 """
 
 from __future__ import annotations
@@ -62,6 +63,9 @@ REFERENCE_HEAD = "ears"
 DI_1D_PEAK_HZ = 400.0
 #: A mean gain (or its change) "reproduces the study's level" within this margin, dB.
 STUDY_GAIN_TOLERANCE_DB = 0.5
+#: A design's WNG within this of its lower bound counts as at the bound, dB (the solver
+#: meets an active bound to about 1e-4 dB).
+WNG_AT_BOUND_DB = 0.01
 #: The interferer elevations of the study (theta, deg): at head height and raised.
 THETA_IN, THETA_OUT = 90.0, 73.3
 
@@ -113,7 +117,7 @@ def paper_figures() -> dict:
 
 def head_figures(result) -> dict:
     """The compared figures of one study run (:class:`sim.study.engine.StudyResult`):
-    :func:`gains`, the DI figures over 300..5000 Hz (look straight ahead), the smallest
+    :func:`gains`, the DI and WNG figures over 300..5000 Hz (look straight ahead), the smallest
     2-D over 1-D margin, ``intervals`` (:func:`gain_intervals`) and the verdict of each
     of the study's claims (:func:`sim.study.claims.claims` with the intervals over the
     repetitions, keyed ``claim_<i>``)."""
@@ -128,6 +132,11 @@ def head_figures(result) -> dict:
                di1d_min_db=float(d1.min()), di1d_min_hz=float(f[np.argmin(d1)]),
                di1d_at400_db=float(d1[np.argmin(np.abs(f - DI_1D_PEAK_HZ))]),
                margin_2d_1d_min_db=float((s.rlsfi_2d_db - s.rlsfi_1d_db).min()))
+    for m in ("1d", "2d"):                    # the WNG the robustness bound leaves
+        w = design[f"wng_{m}_db"].to_numpy()
+        bound = float(result.plan.method_params[f"rlsfi_{m}"]["wng_db"])
+        out[f"wng{m}_mean_db"] = float(w.mean())
+        out[f"wng{m}_bound_pct"] = 100 * float(np.mean(w <= bound + WNG_AT_BOUND_DB))
     out["intervals"] = gain_intervals(result.scenes)
     for i, c in enumerate(claims(s, design, scenes=result.scenes)):
         out[f"claim_{i}"] = (c["claim"], c["reproduced"])
@@ -154,7 +163,7 @@ def _bounds(fig: dict, key: str) -> tuple[float, float]:
 
 def comparison_table(figs: dict[str, dict]) -> pd.DataFrame:
     """One row per quantity: the value for each head, its 95 % interval
-    (``<head>_ci95_low``, ``<head>_ci95_high``; NaN for the DI figures, which no seed
+    (``<head>_ci95_low``, ``<head>_ci95_high``; NaN for the DI and WNG figures, which no seed
     moves) and the study's (NaN where the study gives no number). ``figs``: head name
     -> :func:`head_figures`."""
     p = paper_figures()
@@ -165,6 +174,10 @@ def comparison_table(figs: dict[str, dict]) -> pd.DataFrame:
             ("1-D DI minimum, dB", "di1d_min_db", -13.0),
             ("1-D DI minimum at, Hz", "di1d_min_hz", 2300.0),
             ("1-D DI at 400 Hz, dB", "di1d_at400_db", 8.0),
+            ("1-D WNG mean over 300..5000 Hz, dB", "wng1d_mean_db", np.nan),
+            ("1-D WNG at its bound, % of 300..5000 Hz", "wng1d_bound_pct", np.nan),
+            ("2-D WNG mean over 300..5000 Hz, dB", "wng2d_mean_db", np.nan),
+            ("2-D WNG at its bound, % of 300..5000 Hz", "wng2d_bound_pct", np.nan),
             ("1-D gain, theta_int 90, dB", "g1d_90", p["g1d_90"]),
             ("1-D gain, theta_int 73.3, dB", "g1d_73", p["g1d_73"]),
             ("1-D gain change (shrink), dB", "d1d", p["d1d"]),
@@ -228,13 +241,14 @@ def comparison_markdown(figs: dict[str, dict], quick: bool) -> str:
     lines += [f"* `{h}` (`{HEAD_SCENARIOS[h].relative_to(ROOT)}`): {figs[h]['head']}"
               for h in names]
     lines += ["", "Gains are output minus input fwSegSNR, mean over the 7 target azimuths; "
-              "the study's from its bar figure. DI of the designs looking straight ahead. "
+              "the study's from its bar figure. DI and WNG of the designs looking straight "
+              "ahead, over 300..5000 Hz. "
               f"The study's DI statements: 2-D {PAPER_DI['2d']}; 1-D {PAPER_DI['1d']}.", "",
               "Every fwSegSNR figure is the mean ± the half-width of its 95 % t interval over "
               f"the {' / '.join(map(str, sorted(reps))) or '1'} repetitions of each run (each "
               "repetition's mean over its scenes one independent value; the changes paired "
               "per repetition; the smallest margin: the interval of that row). The DI "
-              "figures come from the designs alone, which no seed enters: they have no "
+              "and WNG figures come from the designs alone, which no seed enters: they have no "
               "interval; nor does the share of the gap closed, a ratio of two runs' means "
               "(its numerator's interval is the 2-D gain's). The study gives no intervals.",
               "",
