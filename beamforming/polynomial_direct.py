@@ -40,11 +40,23 @@ from scipy.linalg import lapack, solve_triangular
 
 __all__ = ["solve_direct"]
 
-#: Relative pivot threshold of the pivoted Cholesky factorisation of Z.
-PIVOT_RTOL = 1e-14
+#: Relative pivot threshold of the pivoted Cholesky factorisation of Z. Measured on the
+#: default head's rlsfip_1d (513 frequencies; its transfer functions as computed under
+#: OpenBLAS's Haswell and SandyBridge kernels, 1e-14 apart): at 1e-14 the prototype
+#: weights moved by up to 26 % (median 6e-5) between the two, the pivots kept down at
+#: the rounding level deciding them; at 1e-11 by at most 2.4e-6 (median 7e-8), the
+#: prototypes' distortion at most 7.5e-7 and between them at most 0.005 dB
+#: (tests/test_polynomial.py); at 1e-10 the distortion between prototypes reached
+#: 0.028 dB.
+PIVOT_RTOL = 1e-11
 #: Loading search: log10(mu / mean eigenvalue of A) bracket and step limit.
 _LOADING_DECADES = (-12.0, 6.0)
-_MAX_STEPS = 40
+_MAX_STEPS = 80
+#: The loading search stops where the largest norm is within this (relative, in log) below
+#: its limit, or the bracket is this narrow (decades): at the root itself, so that where
+#: it stops does not depend on the path (a stop anywhere within 0.1 % moved the WNG of
+#: rlsfip_1d by up to 0.006 dB between OpenBLAS kernels).
+_ROOT_RTOL, _ROOT_DECADES = 1e-9, 1e-9
 
 
 def _psd_solve(Z, r, rtol):
@@ -99,8 +111,8 @@ def _loading(kr, idx, limit, rtol):
 
     Regula falsi (Illinois) on ``phi(t) = log(max_i ||w_i||^2 / limit)`` in
     ``t = log10(mu / mean(lam))``, bracketed by the decades of ``_LOADING_DECADES``;
-    stops when the largest norm is within 0.1 % below the limit (the WNG within
-    0.005 dB of the bound) or the bracket is 1e-3 decades wide.
+    stops when the largest norm is within :data:`_ROOT_RTOL` below the limit or the
+    bracket is :data:`_ROOT_DECADES` wide (the root itself, wherever the path went).
     """
     ref = np.maximum(np.mean(kr.lam[idx], axis=1), np.finfo(float).tiny)
 
@@ -117,7 +129,7 @@ def _loading(kr, idx, limit, rtol):
     f_lo = np.maximum(f_lo, 1e-12)                       # the bound breaks at mu -> 0
     side = np.zeros(idx.size, int)
     for _ in range(_MAX_STEPS):
-        act = np.flatnonzero(feasible & (f_hi < -1e-3) & (hi - lo > 1e-3))
+        act = np.flatnonzero(feasible & (f_hi < -_ROOT_RTOL) & (hi - lo > _ROOT_DECADES))
         if act.size == 0:
             break
         t = hi[act] - f_hi[act] * (hi[act] - lo[act]) / (f_hi[act] - f_lo[act])
@@ -177,7 +189,8 @@ def solve_direct(A, C, D, V, gamma, rtol=PIVOT_RTOL, block=32):
         Xb, Wb = kr.solve(np.zeros(n), rtol=rtol)
         bad = np.flatnonzero(np.max(np.sum(np.abs(Wb) ** 2, axis=2), axis=1) > limit)
         if bad.size:
-            Xb[bad], Wb[bad], mu[s0 + bad], feasible[s0 + bad] = _loading(kr, bad, limit,
-                                                                           rtol)
+            # the search meets the bound itself (the slack only spares the rounding)
+            Xb[bad], Wb[bad], mu[s0 + bad], feasible[s0 + bad] = _loading(kr, bad,
+                                                                           1.0 / gamma, rtol)
         X[sl], W[sl] = Xb, Wb
     return X, W, mu, feasible

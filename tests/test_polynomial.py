@@ -215,10 +215,40 @@ def test_direct_solver_loading_is_feasible_and_bounds_the_optimum(head):
     fast = design_rlsfip(head, f, RING, looks, 6, -5.0, solver="fast")
     assert np.all(direct.mu > 0) and direct.feasible.all()
     obj, viol, wng = _judge(head, direct, looks)
-    # measured: violation 2e-15, the binding WNG 1.4e-5 dB above the bound
+    # measured: violation 2e-15, the binding WNG at the bound (the search meets it)
     assert viol < 1e-12 and -5.0 - 1e-9 <= wng < -5.0 + 1e-3
     assert np.all(obj >= fast.objective * (1 - 1e-12))
     assert np.all(obj <= fast.objective * 1.08)
+
+
+def test_direct_design_does_not_amplify_rounding_of_the_transfer_functions():
+    """rlsfip_1d (the direct solver, its defaults) from transfer functions moved by 1e-14
+    relative, the size by which OpenBLAS's Haswell and SandyBridge kernels computed the
+    default head's apart: the coefficients move by at most 5e-5 relative. Measured on
+    these 40 frequencies: 1.0e-5 (2.73 kHz); with the former pivot threshold 1e-14 and
+    the loading search stopping anywhere within 0.1 % of its bound, 8.4e-2 (2.88 kHz;
+    the two kernels' own transfer functions moved the design's DI by up to 0.27 dB)."""
+    from sim.head import default_head
+
+    head = default_head()
+    freqs = np.linspace(200.0, 6000.0, 40)
+    exact = default_transfer(head)
+
+    def moved(f, d):
+        rng = np.random.default_rng(len(f) * 7919 + d.n)
+        g = exact(f, d)
+        return g * (1 + 1e-14 * rng.standard_normal(g.shape))
+
+    from beamforming.polynomial_methods import clear_memo
+
+    a = steered_design(head, freqs, exact, "1d", **method_params("rlsfip_1d"))
+    clear_memo()                                   # the memo knows the head, not transfer
+    b = steered_design(head, freqs, moved, "1d", **method_params("rlsfip_1d"))
+    clear_memo()
+    scale = np.abs(a.coefficients).max(axis=(1, 2))
+    rel = np.abs(a.coefficients - b.coefficients).max(axis=(1, 2)) / scale
+    assert rel.max() < 5e-5, (freqs[np.argmax(rel)], rel.max())
+    assert np.all(a.prototype_wng_db >= a.wng_bound_db - 1e-6)
 
 
 def _off_prototype_targets(head, method, freqs, looks, fixed_every):
