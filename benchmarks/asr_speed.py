@@ -32,18 +32,18 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from sim.signals.asr import asr_score, direct_path_delay  # noqa: E402
 from sim.cache import Cache  # noqa: E402
-from sim.head.base import frontmost_mic  # noqa: E402
-from sim.metrics import FwSegSnrReference  # noqa: E402
-from sim.scenario import load_scenario  # noqa: E402
-from sim.scene import build_head, build_room  # noqa: E402
+from sim.evaluate.asr import study_utterances  # noqa: E402
 from sim.evaluate.designs import design_beamformers  # noqa: E402
 from sim.evaluate.keys import direction_key, room_description  # noqa: E402
 from sim.evaluate.plan import dry_signals, study_plan  # noqa: E402
 from sim.evaluate.rirs import apply_mismatch, source_rirs  # noqa: E402
 from sim.evaluate.scoring import effective_response, render  # noqa: E402
-from sim.evaluate.asr import study_utterances  # noqa: E402
+from sim.head.base import frontmost_mic  # noqa: E402
+from sim.metrics import FwSegSnrReference  # noqa: E402
+from sim.scenario import load_scenario  # noqa: E402
+from sim.scene import build_head, build_room  # noqa: E402
+from sim.signals.asr import asr_score, direct_path_delay  # noqa: E402
 
 
 def signals(scenario, quick, azimuth, duration):

@@ -51,10 +51,6 @@ sys.path.insert(0, str(ROOT))
 
 from sim.allocator import keep_freed_memory  # noqa: E402
 from sim.blas import limit_blas_threads  # noqa: E402
-from sim.head.base import frontmost_mic  # noqa: E402
-from sim.metrics import FwSegSnrReference, SiSdrReference  # noqa: E402
-from sim.scenario import load_scenario  # noqa: E402
-from sim.scene import build_head, build_room  # noqa: E402
 from sim.evaluate.designs import design_beamformers  # noqa: E402
 from sim.evaluate.keys import direction_key, room_description  # noqa: E402
 from sim.evaluate.plan import (  # noqa: E402
@@ -70,8 +66,12 @@ from sim.evaluate.plan import (  # noqa: E402
 )
 from sim.evaluate.rirs import apply_mismatch, source_rirs  # noqa: E402
 from sim.evaluate.scenes import RENDER_DTYPE  # noqa: E402
-from sim.study import run_study  # noqa: E402
 from sim.evaluate.scoring import DrySpectrum, effective_response  # noqa: E402
+from sim.head.base import frontmost_mic  # noqa: E402
+from sim.metrics import FwSegSnrReference, SiSdrReference  # noqa: E402
+from sim.scenario import load_scenario  # noqa: E402
+from sim.scene import build_head, build_room  # noqa: E402
+from sim.study import run_study  # noqa: E402
 
 F32 = np.float32
 _W: dict = {}          # the floor's shared work (set before forking)

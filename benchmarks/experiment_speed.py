@@ -75,11 +75,11 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
 
     from sim.cache import Cache
+    from sim.evaluate.keys import direction_key
+    from sim.evaluate.plan import dry_signals, study_plan
     from sim.head.base import frontmost_mic
     from sim.scenario import load_scenario
     from sim.scene import build_head
-    from sim.evaluate.keys import direction_key
-    from sim.evaluate.plan import dry_signals, study_plan
     from sim.study.engine import run_study
 
     sc = load_scenario(args.scenario)
@@ -123,10 +123,10 @@ def main(argv=None) -> int:
     print(f"[engine] subset of {len(picks)} scenes, 1 process: evaluation {eng_eval1:.2f} s")
 
     # naive: same RIRs, FIRs and dry signals (from the cache / loaded before timing)
-    from sim.scene import build_room
     from sim.evaluate.designs import design_beamformers
     from sim.evaluate.keys import room_description
     from sim.evaluate.rirs import source_rirs
+    from sim.scene import build_room
 
     head = build_head(sc)
     room = build_room(sc, head)

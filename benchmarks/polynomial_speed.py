@@ -43,7 +43,6 @@ from sim.blas import blas_threads
 from sim.geometry import Directions
 from sim.head.factory import default_head
 
-
 #: The defaults before the sweep of benchmarks/polynomial_sweep.py (with the fast solver).
 PREVIOUS = {"1d": dict(order=6, prototype_step_deg=7.5),
             "2d": dict(order=6, order_theta=2, prototype_step_deg=7.5,

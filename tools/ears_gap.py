@@ -31,7 +31,7 @@ from beamforming.measures import directivity_index
 from beamforming.registry import design_weights
 from sim.blas import blas_threads
 from sim.cli import Parser, run_cli
-from sim.geometry import FRONT, Directions, sphere_grid
+from sim.geometry import FRONT, sphere_grid
 from sim.head import RigidSphereHead, SofaHead
 from sim.head.factory import EARS_POSITIONS, SHARED_DATA_DIR, layout_head
 from sim.head.measured import fit_sphere, fit_sphere_algebraic, read_positions
