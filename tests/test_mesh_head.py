@@ -307,6 +307,8 @@ def test_executor_spreads_frequencies_through_the_cache(tmp_path, monkeypatch):
     from sim.evaluate.executor import Executor
 
     monkeypatch.setattr("sim.head.mesh.solve_densities", _fake_densities)
+    # the stand-in uses no OpenCL, so forking is safe whatever this process solved before
+    monkeypatch.setattr("sim.head.mesh.fork_safe", lambda: True)
     seen = []
     with Executor(workers=2) as ex:
         head = MeshHead(sphere_mesh(), mics(), cache=Cache(tmp_path), executor=ex,
@@ -364,8 +366,8 @@ from test_mesh_head import sphere_mesh, mics
 from sim.cache import Cache
 from sim.evaluate.executor import Executor
 from sim.geometry import fibonacci_grid
-from sim.head.bem_solve import backend, fork_safe
-from sim.head.mesh import MeshHead
+from sim.head.bem_solve import backend
+from sim.head.mesh import MeshHead, fork_safe
 tmp, f, dirs = sys.argv[2], [150.0, 300.0, 450.0], fibonacci_grid(20)
 assert fork_safe()
 with Executor(workers=2) as ex:

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["FORMULATION", "backend", "bytes_needed", "fork_safe", "solve_densities",
+__all__ = ["FORMULATION", "backend", "bytes_needed", "solve_densities",
            "field_from_densities", "QUAD_BARY", "QUAD_WEIGHTS"]
 
 #: What the solver computes (enters the cache key).
@@ -73,19 +73,6 @@ def backend() -> str:
                          "(bempp-cl, numba; pyopencl and pocl-binary-distribution for "
                          "OpenCL)") from None
     return str(bempp.DEFAULT_DEVICE_INTERFACE)
-
-
-def fork_safe() -> bool:
-    """Whether a process forked from this one can still solve: False once this process
-    has made bempp-cl's OpenCL context (pocl's threads do not survive a fork: measured,
-    two forked workers then sat at 0 % CPU for minutes on a solve that takes seconds).
-    The numba backend, and a process that has not solved yet, are safe."""
-    import sys
-
-    kernels = sys.modules.get("bempp_cl.core.opencl_kernels")
-    # bempp keeps its context in a module global, made on the first OpenCL assembly
-    return kernels is None or (getattr(kernels, "_DEFAULT_CPU_CONTEXT", None) is None
-                               and getattr(kernels, "_DEFAULT_GPU_CONTEXT", None) is None)
 
 
 def bytes_needed(n_vertices: int) -> int:

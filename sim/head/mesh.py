@@ -36,13 +36,7 @@ import numpy as np
 from sim.checks import check_freqs
 from sim.geometry import SPEED_OF_SOUND, Directions
 from sim.head.base import check_distance
-from sim.head.bem_solve import (
-    FORMULATION,
-    bytes_needed,
-    field_from_densities,
-    fork_safe,
-    solve_densities,
-)
+from sim.head.bem_solve import FORMULATION, bytes_needed, field_from_densities, solve_densities
 from sim.head.freq_interp import grid_nodes, interpolate, stencil
 from sim.head.mesh_geometry import (
     MAX_MIC_DISPLACEMENT_M,
@@ -443,6 +437,20 @@ class MeshHead:
         band, z = self.densities(float(freq_hz))
         v, fc = self.band_mesh(band)
         return field_from_densities(v, fc, z, float(freq_hz), self.c, directions.vectors, r)
+
+
+def fork_safe() -> bool:
+    """Whether a process forked from this one can still solve: False once this process
+    has made bempp-cl's OpenCL context (pocl's threads do not survive a fork: measured,
+    two forked workers then sat at 0 % CPU for minutes on a solve that takes seconds).
+    The numba backend, and a process that has not solved yet, are safe. (Here, not in
+    :mod:`sim.head.bem_solve`: that module's source text keys the cached solves.)"""
+    import sys
+
+    kernels = sys.modules.get("bempp_cl.core.opencl_kernels")
+    # bempp keeps its context in a module global, made on the first OpenCL assembly
+    return kernels is None or (getattr(kernels, "_DEFAULT_CPU_CONTEXT", None) is None
+                               and getattr(kernels, "_DEFAULT_GPU_CONTEXT", None) is None)
 
 
 def _solve_item(head: MeshHead, freq_hz: float) -> None:
