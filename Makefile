@@ -80,13 +80,13 @@ reports-variants: $(STAMP)
 reports-sensitivity: $(STAMP) run
 	$(PY) -m sim.batch.sensitivity --report reports --full reports/results.csv
 
-# the study's array on three heads, beside the study (quick runs: short speech; without
-# --quick the full study three times). The BEM head's table is solved on the first run
-# and cached (nao_like: about 30 min on this 2-core machine). head_torso is left out:
-# its 38 solves took about 2.5 h here, and its table's integrals need about 45 min more
-# (docs/bem_head.md); --heads mesh_head_torso adds it
+# the study's array on four heads, beside the study (quick runs: short speech; without
+# --quick the full study four times). The BEM heads' tables are solved on the first run
+# and cached: nao_like about 30 min on this 2-core machine; head_torso's 38 solves about
+# 2.5 h and its table 8.3 min more (docs/bem_head.md)
 reports-heads: $(STAMP)
-	$(PY) -m sim.study.heads --quick --out reports --heads ears old_layout mesh_nao_like
+	$(PY) -m sim.study.heads --quick --out reports --heads ears old_layout mesh_nao_like \
+		mesh_head_torso
 
 quick: $(STAMP)
 	$(PY) -m sim.run scenarios/two_speaker.yaml --out out/quick --quick
