@@ -195,11 +195,11 @@ _POLISH_STEPS = 8
 def _polish(p: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Gauss-Newton steps from ``least_squares``' answer ``v`` (centre, radius).
 
-    Why: the minimum is flat, so ``least_squares`` stops anywhere within about 1e-12
-    of it, and where depends on rounding: OpenBLAS's Haswell and SandyBridge kernels
-    gave radii 5e-13 apart and microphone directions 8e-11 apart, which the
-    sphere series turned into transfer functions 1e-9 apart, and the fwSegSNR into
-    1e-4 dB. Gauss-Newton converges to the minimum itself (linearly, at the rate of
+    Why: the minimum is flat, so ``least_squares`` stops near it, and where depends on
+    rounding (the EARS fit's centre moved by 1.0e-10 m when polished): OpenBLAS's
+    Haswell and SandyBridge kernels gave radii 5e-13 apart and microphone directions
+    8e-11 apart, which the sphere series turned into transfer functions 1e-9 apart,
+    and the fwSegSNR into 1e-4 dB. Gauss-Newton converges to the minimum itself (linearly, at the rate of
     the residuals over the radius, about 1e-2 here), so these steps leave only the
     rounding of the last one.
     """
