@@ -63,8 +63,9 @@ REFERENCE_HEAD = "ears"
 DI_1D_PEAK_HZ = 400.0
 #: A mean gain (or its change) "reproduces the study's level" within this margin, dB.
 STUDY_GAIN_TOLERANCE_DB = 0.5
-#: A design's WNG within this of its lower bound counts as at the bound, dB (the solver
-#: meets an active bound to about 1e-4 dB).
+#: A design's WNG within this of its lower bound counts as at the bound, dB (the RLSFI
+#: solver meets an active bound to machine precision, tests/test_rlsfi.py; the margin
+#: only keeps printed, rounded curves from falling off it).
 WNG_AT_BOUND_DB = 0.01
 #: The interferer elevations of the study (theta, deg): at head height and raised.
 THETA_IN, THETA_OUT = 90.0, 73.3
